@@ -1,0 +1,16 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>fxtsmc_controller</name>
+  <version>0.1.0</version>
+  <description>The nonsingular fixed-time sliding-mode law (Arteaga, Moulay, Defoort 2024) as a pure numpy core, and its controller node.</description>
+  <maintainer email="fxtsmc@example.org">fxtsmc developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>fxtsmc_msgs_py</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""fxtsmc interface: topic names, QoS profiles, message/numpy conversion, diagnostic layouts."""

@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>fxtsmc_sim</name>
+  <version>0.1.0</version>
+  <description>PyBullet plant, 3-DOF arm model, references, perturbations, scenarios and the in-process closed loop.</description>
+  <maintainer email="fxtsmc@example.org">fxtsmc developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>fxtsmc_msgs_py</exec_depend>
+  <exec_depend>fxtsmc_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-pybullet</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

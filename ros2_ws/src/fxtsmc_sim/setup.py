@@ -1,0 +1,20 @@
+from setuptools import setup
+
+package_name = "fxtsmc_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=[package_name],
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    package_data={package_name: ["urdf/*.urdf"]},
+    zip_safe=False,
+    maintainer="fxtsmc developers",
+    maintainer_email="fxtsmc@example.org",
+    description="PyBullet plant, 3-DOF arm model, references, perturbations, scenarios and the in-process closed loop.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": []},
+)

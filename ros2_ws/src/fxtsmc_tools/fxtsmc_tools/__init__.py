@@ -1,0 +1,1 @@
+"""fxtsmc command line: simulate, bring-up, report, benchmarks, and ros2-compatible verbs for wheel-only installs."""
