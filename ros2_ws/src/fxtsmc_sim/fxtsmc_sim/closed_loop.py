@@ -1,0 +1,109 @@
+"""The in-process closed loop: plant, reference, perturbation and law for one scenario.
+
+The control law is sampled at the control rate and its torque held (zero-order hold) over
+the physics steps in between; τ_p acts at every physics step. No ROS: the ROS graph wires
+the same parts through messages.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from fxtsmc_controller.gains import Gains
+from fxtsmc_controller.law import control_torque
+from fxtsmc_sim.plant import PyBulletPlant
+from fxtsmc_sim.scenarios import Scenario
+
+TAPE_SIGNALS = ("q", "q_dot", "q_d", "q_dot_d", "tau", "tau_p", "s")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Tape:
+    """One sample per control step k at t_k = k / control_rate_hz.
+
+    t (m,) s; q, q_d (m, n) rad; q_dot, q_dot_d, s (m, n) rad/s; tau (applied, after
+    saturation), tau_p (m, n) N·m; k (m,) N·m.
+    """
+
+    scenario: str
+    control_rate_hz: float
+    physics_rate_hz: float
+    t: np.ndarray
+    q: np.ndarray
+    q_dot: np.ndarray
+    q_d: np.ndarray
+    q_dot_d: np.ndarray
+    tau: np.ndarray
+    tau_p: np.ndarray
+    s: np.ndarray
+    k: np.ndarray
+
+    @property
+    def e(self) -> np.ndarray:
+        return self.q - self.q_d
+
+    @property
+    def e_dot(self) -> np.ndarray:
+        return self.q_dot - self.q_dot_d
+
+
+def physics_steps_per_control_step(control_rate_hz: float, physics_rate_hz: float) -> int:
+    """The integer ratio physics/control; ValueError unless both are positive and it is whole."""
+    for name, rate in (("control rate", control_rate_hz), ("physics rate", physics_rate_hz)):
+        if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
+            raise ValueError(f"{name} must be a positive number of Hz, got {rate!r}")
+    ratio = physics_rate_hz / control_rate_hz
+    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ValueError(
+            f"physics rate ({physics_rate_hz:g} Hz) must be a whole multiple of the control "
+            f"rate ({control_rate_hz:g} Hz)"
+        )
+    return int(round(ratio))
+
+
+def run_closed_loop(
+    *,
+    scenario: Scenario,
+    control_rate_hz: float,
+    physics_rate_hz: float,
+    gains: Gains | None = None,
+    duration_s: float | None = None,
+) -> Tape:
+    """Run `scenario` with the paper's law and return its tape (deterministic)."""
+    gains = Gains() if gains is None else gains
+    if gains.n_joints != scenario.robot.n_joints:
+        raise ValueError(f"gains are for {gains.n_joints} joints, the robot has {scenario.robot.n_joints}")
+    substeps = physics_steps_per_control_step(control_rate_hz, physics_rate_hz)
+    duration_s = scenario.duration_s if duration_s is None else duration_s
+    if not (np.isfinite(duration_s) and duration_s > 0):
+        raise ValueError(f"duration must be a positive number of seconds, got {duration_s!r}")
+    m, n = int(round(duration_s * control_rate_hz)), scenario.robot.n_joints
+    robot = scenario.robot
+    torque_limit = np.asarray(robot.effort_limits, dtype=float)  # the controller knows them
+    signals = {name: np.empty((m, n)) for name in TAPE_SIGNALS}
+    k_gain = np.empty(m)
+    reference, perturbation = scenario.reference, scenario.perturbation
+    with PyBulletPlant(
+        urdf_path=robot.urdf_path, joint_names=robot.joint_names,
+        physics_rate_hz=physics_rate_hz, damping=robot.damping, effort_limits=robot.effort_limits,
+    ) as plant:
+        plant.reset(scenario.q0, scenario.q_dot0)
+        for i in range(m):
+            state = plant.state()
+            ref = reference.sample(plant.time)
+            terms = control_torque(state.q, state.q_dot, ref.q_d, ref.q_dot_d, gains, torque_limit)
+            signals["tau"][i] = plant.set_torque(terms.tau)
+            for step in range(substeps):
+                tau_p = perturbation.torque(plant.time)
+                if step == 0:
+                    signals["tau_p"][i] = tau_p
+                plant.step(tau_p)
+            signals["q"][i], signals["q_dot"][i] = state.q, state.q_dot
+            signals["q_d"][i], signals["q_dot_d"][i] = ref.q_d, ref.q_dot_d
+            signals["s"][i], k_gain[i] = terms.s, terms.k
+    return Tape(
+        scenario=scenario.name, control_rate_hz=float(control_rate_hz),
+        physics_rate_hz=float(physics_rate_hz), t=np.arange(m) / control_rate_hz, k=k_gain, **signals,
+    )

@@ -1,0 +1,72 @@
+"""External perturbation τ_p of eq. (1), bounded as Assumption 1 requires: ‖τ_p‖ ≤ δ.
+
+The paper's Figure 4 is not public. Ours is smooth and non-trivial: per joint, three
+sinusoids with weights 0.5, 0.3, 0.2 (summing to 1), so |τ_p,i(t)| ≤ a_i and
+‖τ_p(t)‖ ≤ ‖a‖ = δ for all t.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+WEIGHTS = np.array([0.5, 0.3, 0.2])  # Σ = 1, so |τ_p,i| ≤ a_i
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SmoothPerturbation:
+    """τ_p,i(t) = a_i Σ_j w_j sin(ω_ij t + φ_ij), N·m.
+
+    amplitude a (n,) N·m ≥ 0; frequency ω (n, 3) rad/s; phase φ (n, 3) rad.
+    """
+
+    amplitude: np.ndarray
+    frequency: np.ndarray
+    phase: np.ndarray
+
+    def __post_init__(self) -> None:
+        amplitude = np.array(self.amplitude, dtype=float)
+        if amplitude.ndim != 1 or np.any(~np.isfinite(amplitude)) or np.any(amplitude < 0):
+            raise ValueError("SmoothPerturbation.amplitude: expected finite values >= 0, shape (n,)")
+        for name in ("frequency", "phase"):
+            array = np.array(getattr(self, name), dtype=float)
+            if array.shape != (amplitude.size, WEIGHTS.size) or not np.all(np.isfinite(array)):
+                raise ValueError(f"SmoothPerturbation.{name}: expected finite values of shape "
+                                 f"({amplitude.size}, {WEIGHTS.size})")
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+        amplitude.setflags(write=False)
+        object.__setattr__(self, "amplitude", amplitude)
+
+    @property
+    def bound(self) -> float:
+        """δ of Assumption 1: sup_t ‖τ_p(t)‖ ≤ ‖a‖."""
+        return float(np.linalg.norm(self.amplitude))
+
+    def torque(self, t: float) -> np.ndarray:
+        """τ_p(t), shape (n,), N·m."""
+        return self.amplitude * (np.sin(self.frequency * t + self.phase) @ WEIGHTS)
+
+    @classmethod
+    def seeded(cls, amplitude, seed: int) -> "SmoothPerturbation":
+        """Frequencies uniform in [0.5, 5] rad/s and phases uniform in [0, 2π), from a seed."""
+        amplitude = np.asarray(amplitude, dtype=float)
+        rng = np.random.default_rng(seed)
+        shape = (amplitude.size, WEIGHTS.size)
+        return cls(amplitude, rng.uniform(0.5, 5.0, shape), rng.uniform(0.0, 2.0 * math.pi, shape))
+
+    @classmethod
+    def zero(cls, n_joints: int) -> "SmoothPerturbation":
+        shape = (n_joints, WEIGHTS.size)
+        return cls(np.zeros(n_joints), np.zeros(shape), np.zeros(shape))
+
+
+# δ = ‖[3, 2, 1]‖ ≈ 3.74 N·m, well below λ_min(K_s) μ_s = 35 · 0.70 ≈ 24.6 N·m, so (17) holds
+# with the paper's gains. Frequencies 1.1 to 4.7 rad/s, fixed phases.
+PAPER_PERTURBATION = SmoothPerturbation(
+    amplitude=[3.0, 2.0, 1.0],
+    frequency=[[1.3, 2.9, 4.1], [1.1, 3.7, 4.7], [1.7, 2.3, 3.1]],
+    phase=[[0.0, 1.0, 2.0], [0.5, 1.5, 2.5], [0.3, 1.9, 0.7]],
+)

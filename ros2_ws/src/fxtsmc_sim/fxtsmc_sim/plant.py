@@ -1,0 +1,179 @@
+"""The plant: a fixed-base arm in PyBullet, torque-controlled, stepped deterministically.
+
+Model (1): H(q)q̈ + C(q,q̇)q̇ + Dq̇ + g(q) = τ + τ_p. PyBullet integrates the rigid-body part
+(semi-implicit Euler at the physics rate); the plant adds the rest explicitly each step:
+the actuator torque τ (held between commands, saturated to the URDF effort limits), the
+external perturbation τ_p and the viscous friction −Dq̇. PyBullet's own link and joint
+damping are set to zero and its default velocity motors are disabled, so nothing else acts.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+_LIBC = ctypes.CDLL(None)
+
+# PyBullet clamps joint speed to 100 rad/s by default; ours must never bind.
+MAX_JOINT_VELOCITY = 1.0e4  # rad/s
+
+
+class PlantState(NamedTuple):
+    q: np.ndarray  # (n,) rad
+    q_dot: np.ndarray  # (n,) rad/s
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """PyBullet's import prints its build time on fd 1 (C stdio); keep stdout clean for --json."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as devnull:
+            os.dup2(devnull.fileno(), 1)
+        yield
+    finally:
+        _LIBC.fflush(None)  # drop what C buffered while fd 1 was /dev/null
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+with _quiet_stdout():
+    import pybullet
+
+
+def read_urdf_effort_limits(client: int, body: int, joint_indices: list[int]) -> np.ndarray:
+    """The `<limit effort>` of each joint as PyBullet parsed it, N·m."""
+    return np.array([pybullet.getJointInfo(body, j, physicsClientId=client)[10] for j in joint_indices])
+
+
+class PyBulletPlant:
+    """One arm in its own PyBullet DIRECT client.
+
+    urdf_path: fixed-base URDF with inertias from file; joint_names: the controlled joints,
+    in command order; physics_rate_hz: steps per second; damping: diagonal of D (n,),
+    N·m·s/rad; effort_limits: symmetric actuator limits (n,), N·m, defaulting to the URDF's.
+    """
+
+    def __init__(
+        self,
+        *,
+        urdf_path: Path,
+        joint_names: tuple[str, ...],
+        physics_rate_hz: float,
+        damping,
+        effort_limits=None,
+        gravity: float = 9.81,
+    ) -> None:
+        if not (np.isfinite(physics_rate_hz) and physics_rate_hz > 0):
+            raise ValueError(f"physics_rate_hz must be a positive number, got {physics_rate_hz!r}")
+        self._client = pybullet.connect(pybullet.DIRECT)
+        cid = self._client
+        self.time_step = 1.0 / physics_rate_hz
+        pybullet.setGravity(0.0, 0.0, -gravity, physicsClientId=cid)
+        pybullet.setTimeStep(self.time_step, physicsClientId=cid)
+        self._body = pybullet.loadURDF(
+            str(urdf_path), useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=cid,
+        )
+        by_name = {
+            pybullet.getJointInfo(self._body, j, physicsClientId=cid)[1].decode(): j
+            for j in range(pybullet.getNumJoints(self._body, physicsClientId=cid))
+        }
+        missing = [name for name in joint_names if name not in by_name]
+        if missing:
+            raise ValueError(f"joints {missing} are not in {urdf_path} (it has {sorted(by_name)})")
+        self.joint_names = tuple(joint_names)
+        self._joints = [by_name[name] for name in joint_names]
+        n = len(self._joints)
+        for link in range(-1, pybullet.getNumJoints(self._body, physicsClientId=cid)):
+            pybullet.changeDynamics(
+                self._body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                maxJointVelocity=MAX_JOINT_VELOCITY, physicsClientId=cid,
+            )
+        # Torque control does nothing until the default velocity motors are switched off.
+        pybullet.setJointMotorControlArray(
+            self._body, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=cid
+        )
+        self.damping = _vector("damping", damping, n)
+        urdf_limits = read_urdf_effort_limits(cid, self._body, self._joints)
+        self.effort_limits = urdf_limits if effort_limits is None else _vector("effort_limits", effort_limits, n)
+        if np.any(self.effort_limits <= 0):
+            raise ValueError(f"effort limits must be > 0 N·m, got {self.effort_limits.tolist()}")
+        self.n_joints = n
+        self.reset(np.zeros(n), np.zeros(n))
+
+    def reset(self, q, q_dot) -> None:
+        """Put the arm at (q, q̇), time 0, zero torque."""
+        q = _vector("q", q, self.n_joints)
+        q_dot = _vector("q_dot", q_dot, self.n_joints)
+        for joint, position, velocity in zip(self._joints, q, q_dot):
+            pybullet.resetJointState(
+                self._body, joint, float(position), float(velocity), physicsClientId=self._client
+            )
+        self.time = 0.0
+        self.step_count = 0
+        self._torque = np.zeros(self.n_joints)
+        self._state: PlantState | None = None
+
+    def set_torque(self, tau) -> np.ndarray:
+        """Hold τ (N·m, shape (n,)) from now on, saturated to the effort limits; returns what
+        will be applied. Raises ValueError for a wrong shape or a non-finite entry (the held
+        torque is then unchanged)."""
+        self._torque = np.clip(_vector("tau", tau, self.n_joints), -self.effort_limits, self.effort_limits)
+        return self._torque.copy()
+
+    @property
+    def applied_torque(self) -> np.ndarray:
+        """The actuator torque held now (after saturation), N·m."""
+        return self._torque.copy()
+
+    def state(self) -> PlantState:
+        """(q, q̇) now."""
+        if self._state is None:
+            joint_states = pybullet.getJointStates(self._body, self._joints, physicsClientId=self._client)
+            self._state = PlantState(
+                q=np.array([js[0] for js in joint_states]),
+                q_dot=np.array([js[1] for js in joint_states]),
+            )
+        return self._state
+
+    def step(self, perturbation_torque=None) -> None:
+        """Advance one physics step with τ + τ_p − Dq̇ (q̇ at the start of the step)."""
+        total = self._torque - self.damping * self.state().q_dot
+        if perturbation_torque is not None:
+            total = total + perturbation_torque
+        pybullet.setJointMotorControlArray(
+            self._body, self._joints, pybullet.TORQUE_CONTROL, forces=total.tolist(),
+            physicsClientId=self._client,
+        )
+        pybullet.stepSimulation(physicsClientId=self._client)
+        self._state = None
+        self.step_count += 1
+        self.time = self.step_count * self.time_step
+
+    def close(self) -> None:
+        if self._client is not None and pybullet.isConnected(physicsClientId=self._client):
+            pybullet.disconnect(physicsClientId=self._client)
+        self._client = None
+
+    def __enter__(self) -> "PyBulletPlant":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _vector(name: str, value, n: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
+    return array

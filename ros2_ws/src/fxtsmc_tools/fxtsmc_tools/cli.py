@@ -1,0 +1,95 @@
+"""`fxtsmc`: the suite's command line.
+
+    fxtsmc simulate --scenario paper68 --control-rate HZ --physics-rate HZ [--duration S] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+
+def positive_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return value
+
+
+def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    # Imported here so that `fxtsmc --help` does not load PyBullet.
+    from fxtsmc_sim.closed_loop import physics_steps_per_control_step, run_closed_loop
+    from fxtsmc_sim.metrics import tape_metrics
+    from fxtsmc_sim.scenarios import get_scenario
+
+    from fxtsmc_tools.tables import metrics_table
+
+    scenario = get_scenario(args.scenario)
+    try:
+        physics_steps_per_control_step(args.control_rate, args.physics_rate)
+    except ValueError as error:
+        parser.error(str(error))
+    duration = scenario.duration_s if args.duration is None else args.duration
+    if duration < 9.6:
+        parser.error(f"--duration must be at least 9.6 s to cover the metric windows, got {duration:g}")
+    start = time.perf_counter()
+    tape = run_closed_loop(
+        scenario=scenario, control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate,
+        duration_s=duration,
+    )
+    wall = time.perf_counter() - start
+    result = {
+        "scenario": scenario.name,
+        "control_rate_hz": args.control_rate,
+        "physics_rate_hz": args.physics_rate,
+        "duration_s": duration,
+        **tape_metrics(tape).as_dict(),
+        "wall_time_s": wall,
+        "steps_per_s": round(duration * args.physics_rate) / wall,
+    }
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    title = (
+        f"fxtsmc simulate: {scenario.name} ({scenario.description}), control {args.control_rate:g} Hz, "
+        f"physics {args.physics_rate:g} Hz, {duration:g} s"
+    )
+    print(metrics_table(result, title=title, paper_columns=scenario.name == "paper68"))
+    print(f"wall time {wall:.2f} s, {result['steps_per_s']:.0f} physics steps/s")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from fxtsmc_sim.scenarios import SCENARIOS
+
+    parser = argparse.ArgumentParser(prog="fxtsmc", description=__doc__.strip().splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    simulate = commands.add_parser(
+        "simulate", help="run a scenario in-process (PyBullet plant, paper's law) and print its metrics",
+    )
+    simulate.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
+    simulate.add_argument("--control-rate", type=positive_number, default=10000.0, metavar="HZ",
+                          help="law sampling rate; the torque is held in between (default 10000)")
+    simulate.add_argument("--physics-rate", type=positive_number, default=10000.0, metavar="HZ",
+                          help="PyBullet step rate, a whole multiple of the control rate (default 10000)")
+    simulate.add_argument("--duration", type=positive_number, default=None, metavar="S",
+                          help="simulated time (default: the scenario's, 10 s)")
+    simulate.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    simulate.set_defaults(handler=_simulate, parser=simulate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return args.handler(args, args.parser)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

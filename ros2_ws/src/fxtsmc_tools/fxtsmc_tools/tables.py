@@ -1,0 +1,33 @@
+"""Text tables in the manner of the paper's Tables 1-2, from a metrics dictionary."""
+
+from __future__ import annotations
+
+# Section 4, Tables 1-2, column "Control (8)": scenario (68) in Simulink, step <= 1e-4 s.
+PAPER_TABLE_1_RAD = (8.9358e-8, 4.6283e-8, 9.2335e-8)
+PAPER_TABLE_2_RAD_S = (3.3078e-5, 4.9426e-5, 8.4852e-5)
+
+
+def metrics_table(metrics: dict, *, title: str, paper_columns: bool) -> str:
+    """Tables 1-2 (RMSE of e and ė over [2, 10] s), peak torques and settling time."""
+    n = len(metrics["rmse_position_rad"])
+    lines = [title, ""]
+    header_extra = "   paper (8)" if paper_columns else ""
+    lines.append(f"Table 1  position RMSE, t in [2, 10] s")
+    lines.append(f"  joint   e [rad]    {header_extra}")
+    for i, value in enumerate(metrics["rmse_position_rad"]):
+        paper = f"   {PAPER_TABLE_1_RAD[i]:.4e}" if paper_columns and i < 3 else ""
+        lines.append(f"  e{i + 1:<5d} {value:.4e}{paper}")
+    lines.append("")
+    lines.append(f"Table 2  velocity RMSE, t in [2, 10] s")
+    lines.append(f"  joint   ė [rad/s]  {header_extra}")
+    for i, value in enumerate(metrics["rmse_velocity_rad_s"]):
+        paper = f"   {PAPER_TABLE_2_RAD_S[i]:.4e}" if paper_columns and i < 3 else ""
+        lines.append(f"  ė{i + 1:<5d} {value:.4e}{paper}")
+    lines.append("")
+    lines.append("peak |τ| [N·m]      " + "".join(f"{'joint' + str(i + 1):>10s}" for i in range(n)))
+    lines.append("  t in [0, 0.1] s   " + "".join(f"{v:10.2f}" for v in metrics["peak_torque_start_nm"]))
+    lines.append("  t in [9.5, 9.6] s " + "".join(f"{v:10.2f}" for v in metrics["peak_torque_steady_nm"]))
+    settle = metrics["settling_time_s"]
+    settle_text = "never (still outside at the end)" if settle is None else f"{settle:.4f} s"
+    lines.append(f"settling time (every |e_i| < 1e-3 rad from then on): {settle_text}")
+    return "\n".join(lines)
