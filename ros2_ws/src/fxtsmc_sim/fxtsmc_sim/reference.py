@@ -60,11 +60,12 @@ class SinusoidSum:
 
 
 def _paper_like_reference() -> SinusoidSum:
-    # Frequencies 2π · 0.1 · √p Hz for 18 distinct primes p: pairwise irrational ratios, from
-    # 0.14 Hz to 0.78 Hz. Amplitudes fall as 1/j from 0.20 rad (joint 1), 0.15 rad (joint 2)
+    # Frequencies 2π · 0.1 · √p Hz, 0.14 Hz to 0.82 Hz, with the primes p of each joint picked
+    # so that no two of a joint's six lie within 1 % of a harmonic ratio m/q, q ≤ 3 (and all
+    # ratios are irrational). Amplitudes fall as 1/j from 0.20 rad (joint 1), 0.15 rad (joint 2)
     # and 0.12 rad (joint 3). Phases are zero, so q_d(0) is the offset exactly.
-    primes = np.array([2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61])
-    frequency = 2.0 * math.pi * 0.1 * np.sqrt(primes).reshape(6, 3).T
+    primes = np.array([[2, 7, 17, 29, 31, 53], [3, 11, 23, 43, 47, 67], [5, 13, 19, 37, 41, 59]])
+    frequency = 2.0 * math.pi * 0.1 * np.sqrt(primes)
     amplitude = np.array([0.20, 0.15, 0.12])[:, None] / np.arange(1, 7)[None, :]
     return SinusoidSum(
         offset=np.radians([10.0, -10.0, 80.0]),

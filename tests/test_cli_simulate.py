@@ -1,0 +1,64 @@
+"""`fxtsmc simulate` as a user runs it: a real process, its stdout, stderr and exit code."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+JSON_KEYS = {"rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm", "peak_torque_steady_nm",
+             "settling_time_s", "wall_time_s", "steps_per_s"}
+
+
+def fxtsmc(*args: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", *args], capture_output=True, text=True,
+                          env=env, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def paper68_json():
+    result = fxtsmc("simulate", "--scenario", "paper68", "--control-rate", "1000", "--physics-rate", "1000", "--json")
+    assert result.returncode == 0, result.stderr
+    return result
+
+
+def test_json_is_one_object_with_the_documented_keys(paper68_json):
+    data = json.loads(paper68_json.stdout)  # stdout holds nothing else (no PyBullet banner)
+    assert JSON_KEYS <= data.keys()
+    assert len(data["rmse_position_rad"]) == 3 and len(data["rmse_velocity_rad_s"]) == 3
+    assert all(0 < x < 1e-3 for x in data["rmse_position_rad"])
+    assert data["steps_per_s"] > 0 and data["settling_time_s"] < 2.0
+
+
+def test_json_matches_the_in_process_loop(paper68_json):
+    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_sim.metrics import tape_metrics
+    from fxtsmc_sim.scenarios import get_scenario
+
+    tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=1000, physics_rate_hz=1000)
+    data = json.loads(paper68_json.stdout)
+    assert data["rmse_position_rad"] == tape_metrics(tape).rmse_position_rad  # same run, bit for bit
+
+
+def test_table_shows_tables_1_and_2_with_the_papers_column():
+    result = fxtsmc("simulate", "--scenario", "paper68", "--control-rate", "500", "--physics-rate", "1000")
+    assert result.returncode == 0, result.stderr
+    for text in ("Table 1", "Table 2", "8.9358e-08", "3.3078e-05", "peak |τ|", "settling time"):
+        assert text in result.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--scenario", "paper70"], "invalid choice: 'paper70'"),
+    (["--scenario", "paper68", "--control-rate", "abc"], "expected a number, got 'abc'"),
+    (["--scenario", "paper68", "--control-rate", "-5"], "expected a positive finite number"),
+    (["--scenario", "paper68", "--physics-rate", "nan"], "expected a positive finite number"),
+    (["--scenario", "paper68", "--control-rate", "3000", "--physics-rate", "10000"], "whole multiple"),
+    (["--scenario", "paper68", "--duration", "3"], "--duration must be at least 9.6 s"),
+])
+def test_bad_input_is_a_clear_error_without_traceback(args, message):
+    result = fxtsmc("simulate", *args)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr and result.stdout == ""

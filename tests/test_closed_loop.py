@@ -1,0 +1,108 @@
+"""The in-process closed loop: convergence on the paper's scenarios, repeatability, metrics."""
+
+import numpy as np
+import pytest
+
+from fxtsmc_controller.gains import Gains
+from fxtsmc_sim.closed_loop import physics_steps_per_control_step, run_closed_loop
+from fxtsmc_sim.metrics import rmse, settling_time, tape_metrics, tracking_metrics
+from fxtsmc_sim.scenarios import get_scenario
+
+# The issue's criterion: with the paper's gains at 10 kHz control, |e_i| < 1e-3 rad on [2, 10] s.
+TOLERANCE_RAD = 1e-3
+
+
+@pytest.fixture(scope="module")
+def paper68_10khz():
+    return run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=10_000, physics_rate_hz=10_000)
+
+
+@pytest.fixture(scope="module")
+def paper69_10khz():
+    return run_closed_loop(scenario=get_scenario("paper69"), control_rate_hz=10_000, physics_rate_hz=10_000)
+
+
+def test_paper68_tape_starts_at_the_initial_error(paper68_10khz):
+    tape = paper68_10khz
+    np.testing.assert_allclose(tape.e[0], np.radians([-10.0, 10.0, 10.0]), atol=1e-12)
+    assert tape.t.size == 100_000 and tape.t[-1] == pytest.approx(10.0 - 1e-4)
+
+
+@pytest.mark.parametrize("fixture", ["paper68_10khz", "paper69_10khz"])
+def test_every_error_below_1e_3_rad_from_2_s(fixture, request):
+    tape = request.getfixturevalue(fixture)
+    after_2s = tape.t >= 2.0
+    assert np.max(np.abs(tape.e[after_2s])) < TOLERANCE_RAD
+    assert not np.any(np.isnan(tape.tau))
+    metrics = tape_metrics(tape)
+    assert metrics.settling_time_s is not None and metrics.settling_time_s < 2.0
+
+
+def test_k_tends_to_c0_and_s_to_zero(paper68_10khz):
+    tape = paper68_10khz
+    late = tape.t >= 5.0
+    # Figure 8: k(t) → c0 = 1 as e, ė → 0; Figure 6: s near 0 (|s| ≲ 1e-1 rad/s when sampled).
+    assert np.max(tape.k[late]) < 1.1
+    assert np.max(np.abs(tape.s[late])) < 0.1
+
+
+def test_torque_respects_the_effort_limits(paper69_10khz):
+    limits = np.array(get_scenario("paper69").robot.effort_limits)
+    assert np.all(np.abs(paper69_10khz.tau) <= limits)
+    assert np.any(np.abs(paper69_10khz.tau) == limits)  # the start saturates, as expected
+
+
+def test_runs_are_exactly_repeatable():
+    kwargs = dict(scenario=get_scenario("paper68"), control_rate_hz=1000, physics_rate_hz=2000, duration_s=0.5)
+    a, b = run_closed_loop(**kwargs), run_closed_loop(**kwargs)
+    for name in ("q", "q_dot", "tau", "tau_p", "s", "k"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_control_is_held_between_samples():
+    tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=100, physics_rate_hz=1000,
+                           duration_s=0.1)
+    assert tape.t.size == 10 and tape.physics_rate_hz == 1000
+    np.testing.assert_allclose(np.diff(tape.t), 0.01)
+
+
+def test_gains_change_the_result():
+    scenario = get_scenario("paper68")
+    base = run_closed_loop(scenario=scenario, control_rate_hz=1000, physics_rate_hz=1000, duration_s=0.2)
+    soft = run_closed_loop(scenario=scenario, control_rate_hz=1000, physics_rate_hz=1000, duration_s=0.2,
+                           gains=Gains(k_e=[0.0] * 3, k_v=[1.0] * 3))
+    assert not np.allclose(base.q, soft.q)
+
+
+@pytest.mark.parametrize("control, physics, message", [
+    (1000, 1500, "whole multiple"), (2000, 1000, "whole multiple"), (0, 1000, "control rate"),
+    (1000, float("nan"), "physics rate"), (1000, -5, "physics rate"),
+])
+def test_bad_rates_are_refused(control, physics, message):
+    with pytest.raises(ValueError, match=message):
+        physics_steps_per_control_step(control, physics)
+
+
+def test_wrong_gain_size_is_refused():
+    with pytest.raises(ValueError, match="gains are for 2 joints"):
+        run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=1000, physics_rate_hz=1000,
+                        gains=Gains.uniform(2))
+
+
+def test_metrics_by_hand():
+    t = np.arange(0, 10, 0.05)  # 200 samples
+    e = np.zeros((t.size, 2))
+    e[t < 1.0] = 0.5
+    e[(t >= 2.0) & (t <= 10.0), 0] = 3e-4 * np.where(np.arange(((t >= 2.0)).sum()) % 2, 1, -1)
+    e_dot = np.full_like(e, 2.0)
+    tau = np.zeros_like(e)
+    tau[1] = [-7.0, 3.0]  # t = 0.05 s, inside [0, 0.1]
+    tau[192] = [1.5, -2.5]  # t = 9.6 s, inside [9.5, 9.6]
+    m = tracking_metrics(t, e, e_dot, tau)
+    assert m.rmse_position_rad == pytest.approx([3e-4, 0.0])  # alternating ±3e-4
+    assert m.rmse_velocity_rad_s == pytest.approx([2.0, 2.0])
+    assert m.peak_torque_start_nm == [7.0, 3.0]
+    assert m.peak_torque_steady_nm == [1.5, 2.5]
+    assert m.settling_time_s == pytest.approx(1.0)
+    assert settling_time(t, np.ones((t.size, 1))) is None
+    assert rmse(np.array([[3.0], [4.0]]))[0] == pytest.approx(np.sqrt(12.5))

@@ -1,0 +1,87 @@
+"""The PyBullet plant core: torque control, limits, damping, determinism, bad input."""
+
+import numpy as np
+import pytest
+
+from fxtsmc_sim.plant import PyBulletPlant
+from fxtsmc_sim.robot import ARM3, Arm3Model
+from fxtsmc_sim.scenarios import ARM3_ROBOT
+
+RATE_HZ = 10_000.0
+
+
+@pytest.fixture
+def plant():
+    with PyBulletPlant(
+        urdf_path=ARM3_ROBOT.urdf_path, joint_names=ARM3_ROBOT.joint_names, physics_rate_hz=RATE_HZ,
+        damping=ARM3_ROBOT.damping,
+    ) as p:
+        yield p
+
+
+def test_effort_limits_come_from_the_urdf(plant):
+    np.testing.assert_array_equal(plant.effort_limits, ARM3.effort_limits)
+
+
+def test_torque_is_saturated_and_held(plant):
+    applied = plant.set_torque([1e4, -1e4, 10.0])
+    np.testing.assert_array_equal(applied, [800.0, -600.0, 10.0])
+    plant.step()
+    plant.step()
+    np.testing.assert_array_equal(plant.applied_torque, applied)  # zero-order hold
+
+
+def test_one_step_follows_the_analytic_forward_dynamics(plant):
+    # Semi-implicit Euler: q̇⁺ = q̇ + h q̈(q, q̇, τ + τ_p − Dq̇), q⁺ = q + h q̇⁺.
+    model = Arm3Model()
+    q0, qd0 = np.array([0.3, -0.4, 1.1]), np.array([0.5, -1.0, 2.0])
+    tau, tau_p = np.array([20.0, -30.0, 5.0]), np.array([1.0, 0.5, -0.2])
+    plant.reset(q0, qd0)
+    plant.set_torque(tau)
+    plant.step(tau_p)
+    h = 1.0 / RATE_HZ
+    q_ddot = model.forward_dynamics(q0, qd0, tau + tau_p)  # forward_dynamics includes D
+    expected_qd = qd0 + h * q_ddot
+    state = plant.state()
+    np.testing.assert_allclose(state.q_dot, expected_qd, rtol=0, atol=1e-10)  # analytic vs PyBullet ≈ 1e-15 relative
+    np.testing.assert_allclose(state.q, q0 + h * expected_qd, rtol=0, atol=1e-12)
+
+
+def test_damping_slows_a_free_joint(plant):
+    # Arm pointing up (no gravity torque on joint 1 either way), spinning joint 1 only.
+    plant.reset([0.0, np.pi / 2, 0.0], [2.0, 0.0, 0.0])
+    for _ in range(1000):
+        plant.step()
+    # q̇1 decays as exp(−D11 t / H11), H11 = λ_h-ish 0.0865 kg·m² when pointing up.
+    assert plant.state().q_dot[0] < 2.0 * np.exp(-0.5 * 0.1 / 0.2)
+
+
+def test_same_inputs_give_bitwise_same_states():
+    def run():
+        with PyBulletPlant(urdf_path=ARM3_ROBOT.urdf_path, joint_names=ARM3_ROBOT.joint_names,
+                           physics_rate_hz=RATE_HZ, damping=ARM3_ROBOT.damping) as p:
+            p.reset([0.1, 0.2, 0.3], [0.0, 0.0, 0.0])
+            for k in range(500):
+                p.set_torque([np.sin(k), 10 * np.cos(k), 1.0])
+                p.step([0.1, 0.0, -0.1])
+            return p.state()
+    a, b = run(), run()
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.q_dot, b.q_dot)
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0.0, 0.0], [0.0, 0.0], [[1.0, 2.0, 3.0]], [np.inf, 0, 0]])
+def test_bad_torque_is_refused_and_the_held_one_kept(plant, bad):
+    plant.set_torque([1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="tau"):
+        plant.set_torque(bad)
+    np.testing.assert_array_equal(plant.applied_torque, [1.0, 2.0, 3.0])
+
+
+def test_bad_construction_is_refused():
+    with pytest.raises(ValueError, match="not in"):
+        PyBulletPlant(urdf_path=ARM3_ROBOT.urdf_path, joint_names=("joint1", "elbow"),
+                      physics_rate_hz=RATE_HZ, damping=[0.0, 0.0])
+    with pytest.raises(ValueError, match="physics_rate_hz"):
+        PyBulletPlant(urdf_path=ARM3_ROBOT.urdf_path, joint_names=ARM3_ROBOT.joint_names,
+                      physics_rate_hz=0.0, damping=ARM3_ROBOT.damping)
