@@ -62,3 +62,13 @@ def test_bad_input_is_a_clear_error_without_traceback(args, message):
     assert result.returncode == 2
     assert message in result.stderr
     assert "Traceback" not in result.stderr and result.stdout == ""
+
+
+def test_robot_reports_the_sampled_bounds():
+    result = fxtsmc("robot", "--samples", "5000", "--json")
+    assert result.returncode == 0, result.stderr
+    bounds = json.loads(result.stdout)["bounds"]
+    # λ_h ≥ the exact minimum I1z + I2x + I3x = 0.0865 (arm pointing up), sampled from above.
+    assert 0.0865 <= bounds["lambda_h"] < bounds["lambda_H"]
+    assert bounds["n_samples"] == 5000 and bounds["k_c"] > 0 and bounds["k_g"] > 0
+    assert fxtsmc("robot", "--samples", "0").returncode == 2

@@ -25,7 +25,7 @@ def test_effort_limits_come_from_the_urdf(plant):
 
 def test_torque_is_saturated_and_held(plant):
     applied = plant.set_torque([1e4, -1e4, 10.0])
-    np.testing.assert_array_equal(applied, [800.0, -600.0, 10.0])
+    np.testing.assert_array_equal(applied, [1000.0, -800.0, 10.0])  # URDF limits
     plant.step()
     plant.step()
     np.testing.assert_array_equal(plant.applied_torque, applied)  # zero-order hold

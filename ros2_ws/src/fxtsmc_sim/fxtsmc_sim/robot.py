@@ -70,7 +70,7 @@ ARM3 = ArmParameters(
     com_offsets=(0.2, 0.25, 0.25),
     inertias=((0.19, 0.19, 0.06), (0.0183, 0.1983, 0.195), (0.0082, 0.13, 0.1282)),
     damping=(0.5, 0.4, 0.2),
-    effort_limits=(800.0, 600.0, 400.0),
+    effort_limits=(1000.0, 800.0, 500.0),
     velocity_limits=(150.0, 150.0, 150.0),
     gravity=9.81,
 )

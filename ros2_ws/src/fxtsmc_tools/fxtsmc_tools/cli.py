@@ -1,6 +1,7 @@
 """`fxtsmc`: the suite's command line.
 
     fxtsmc simulate --scenario paper68 --control-rate HZ --physics-rate HZ [--duration S] [--json]
+    fxtsmc robot [--samples N] [--seed S] [--json]
 """
 
 from __future__ import annotations
@@ -65,6 +66,28 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     return 0
 
 
+def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    import dataclasses
+
+    from fxtsmc_sim.robot import ARM3, Arm3Model, sample_property_bounds
+
+    if args.samples < 1:
+        parser.error(f"--samples must be at least 1, got {args.samples}")
+    bounds = sample_property_bounds(Arm3Model(ARM3), n_samples=args.samples, seed=args.seed)
+    if args.json:
+        print(json.dumps({"parameters": dataclasses.asdict(ARM3), "bounds": dataclasses.asdict(bounds)}))
+        return 0
+    print("arm3: base yaw, shoulder pitch, elbow pitch (fxtsmc_sim/urdf/arm3.urdf)")
+    for field in dataclasses.fields(ARM3):
+        print(f"  {field.name:16s} {getattr(ARM3, field.name)}")
+    print(f"sampled bounds ({bounds.n_samples} states, seed {bounds.seed}; estimates, see Remark 1):")
+    print(f"  lambda_h = {bounds.lambda_h:.6f} kg·m²   (Property 1; paper's robot 0.0873)")
+    print(f"  lambda_H = {bounds.lambda_H:.6f} kg·m²   (Property 1; paper's robot 4.6129)")
+    print(f"  k_c      = {bounds.k_c:.6f} kg·m²   (Property 3)")
+    print(f"  k_g      = {bounds.k_g:.6f} N·m     (Property 4)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from fxtsmc_sim.scenarios import SCENARIOS
 
@@ -82,6 +105,11 @@ def build_parser() -> argparse.ArgumentParser:
                           help="simulated time (default: the scenario's, 10 s)")
     simulate.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     simulate.set_defaults(handler=_simulate, parser=simulate)
+    robot = commands.add_parser("robot", help="our 3-DOF arm: parameters and sampled model bounds")
+    robot.add_argument("--samples", type=int, default=200_000, help="sampled states (default 200000)")
+    robot.add_argument("--seed", type=int, default=0)
+    robot.add_argument("--json", action="store_true")
+    robot.set_defaults(handler=_robot, parser=robot)
     return parser
 
 

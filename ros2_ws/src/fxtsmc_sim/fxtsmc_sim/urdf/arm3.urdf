@@ -28,11 +28,12 @@
   There are no <collision> elements: the arm is simulated free of contacts.
 
   Actuator limits <limit effort velocity>
-    effort   [N m]    800, 600, 400  (K_s = diag(200, 100, 35) plus the largest gravity torques,
+    effort   [N m]    1000, 800, 500 (K_s = diag(200, 100, 35) plus the largest gravity torques,
                                       |g2| <= 66.2 and |g3| <= 14.7, fit with margin; and the elbow
                                       can counter the shoulder's coupling torque through H23, so
-                                      scenario (69) settles within 2 s: with 400, 300, 120 it
-                                      took 3.2 s, measured with the in-process loop at 10 kHz)
+                                      scenario (69) settles well within 2 s: 0.79 s at 10 kHz and
+                                      1.05 s at 1 kHz control; with 400, 300, 120 it took 3.2 s
+                                      and with 800, 600, 400 1.8 s, in-process loop at 10 kHz)
     velocity [rad/s]  150, 150, 150 (reported, not enforced: scenario (69) reaches ~100 rad/s)
   <dynamics damping="0" friction="0"/>: the viscous friction D = diag(0.5, 0.4, 0.2) N m s/rad
   of model (1) is applied by the plant as an explicit torque -D q_dot, not by PyBullet.
@@ -61,7 +62,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit effort="800" velocity="150"/>
+    <limit effort="1000" velocity="150"/>
     <dynamics damping="0" friction="0"/>
   </joint>
 
@@ -83,7 +84,7 @@
     <child link="link2"/>
     <origin xyz="0 0 0.4" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit effort="600" velocity="150"/>
+    <limit effort="800" velocity="150"/>
     <dynamics damping="0" friction="0"/>
   </joint>
 
@@ -105,7 +106,7 @@
     <child link="link3"/>
     <origin xyz="0.5 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit effort="400" velocity="150"/>
+    <limit effort="500" velocity="150"/>
     <dynamics damping="0" friction="0"/>
   </joint>
 
