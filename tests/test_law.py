@@ -193,6 +193,9 @@ def test_vectorised_over_any_number_of_joints(n):
         (dict(q_dot=np.array([0.0, np.inf, 0.0])), "q_dot: every entry must be finite"),
         (dict(q_d=np.zeros(2)), r"q_d: expected shape \(3,\)"),
         (dict(q_dot_d=np.zeros((3, 1))), r"q_dot_d: expected shape \(3,\)"),
+        (dict(torque_limit=np.array([1.0, -1.0, 1.0])), "torque_limit: expected 3 values > 0"),
+        (dict(torque_limit=np.array([1.0, np.nan, 1.0])), "torque_limit: expected 3 values > 0"),
+        (dict(torque_limit=np.array([1.0, 1.0])), "torque_limit: expected 3 values > 0"),
     ],
 )
 def test_bad_input_raises_a_clear_error(bad, message):

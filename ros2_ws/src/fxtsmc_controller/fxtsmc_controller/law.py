@@ -121,6 +121,10 @@ def control_torque(
             raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
         arrays.append(array)
     q, q_dot, q_d, q_dot_d = arrays
+    if torque_limit is not None:
+        torque_limit = np.asarray(torque_limit, dtype=float)
+        if torque_limit.shape != (n,) or not np.all(torque_limit > 0):  # NaN fails "> 0" too
+            raise ValueError(f"torque_limit: expected {n} values > 0 N·m, got {torque_limit.tolist()}")
     with np.errstate(over="ignore", invalid="ignore"):
         e = q - q_d
         e_dot = q_dot - q_dot_d

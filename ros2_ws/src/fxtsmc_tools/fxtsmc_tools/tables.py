@@ -10,19 +10,16 @@ PAPER_TABLE_2_RAD_S = (3.3078e-5, 4.9426e-5, 8.4852e-5)
 def metrics_table(metrics: dict, *, title: str, paper_columns: bool) -> str:
     """Tables 1-2 (RMSE of e and ė over [2, 10] s), peak torques and settling time."""
     n = len(metrics["rmse_position_rad"])
-    lines = [title, ""]
-    header_extra = "   paper (8)" if paper_columns else ""
-    lines.append(f"Table 1  position RMSE, t in [2, 10] s")
-    lines.append(f"  joint   e [rad]    {header_extra}")
-    for i, value in enumerate(metrics["rmse_position_rad"]):
-        paper = f"   {PAPER_TABLE_1_RAD[i]:.4e}" if paper_columns and i < 3 else ""
-        lines.append(f"  e{i + 1:<5d} {value:.4e}{paper}")
-    lines.append("")
-    lines.append(f"Table 2  velocity RMSE, t in [2, 10] s")
-    lines.append(f"  joint   ė [rad/s]  {header_extra}")
-    for i, value in enumerate(metrics["rmse_velocity_rad_s"]):
-        paper = f"   {PAPER_TABLE_2_RAD_S[i]:.4e}" if paper_columns and i < 3 else ""
-        lines.append(f"  ė{i + 1:<5d} {value:.4e}{paper}")
+    lines = [title]
+    tables = (
+        ("Table 1  position RMSE, t in [2, 10] s", "e", "[rad]", "rmse_position_rad", PAPER_TABLE_1_RAD),
+        ("Table 2  velocity RMSE, t in [2, 10] s", "ė", "[rad/s]", "rmse_velocity_rad_s", PAPER_TABLE_2_RAD_S),
+    )
+    for heading, symbol, unit, key, paper_values in tables:
+        lines += ["", heading, f"  {'joint':<8s}{symbol + ' ' + unit:<13s}" + ("paper (8)" if paper_columns else "")]
+        for i, value in enumerate(metrics[key]):
+            paper = f"{paper_values[i]:.4e}" if paper_columns and i < len(paper_values) else ""
+            lines.append(f"  {symbol + str(i + 1):<8s}{value:<13.4e}{paper}".rstrip())
     lines.append("")
     lines.append("peak |τ| [N·m]      " + "".join(f"{'joint' + str(i + 1):>10s}" for i in range(n)))
     lines.append("  t in [0, 0.1] s   " + "".join(f"{v:10.2f}" for v in metrics["peak_torque_start_nm"]))
