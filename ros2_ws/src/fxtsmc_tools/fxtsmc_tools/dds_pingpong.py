@@ -1,0 +1,91 @@
+"""A bare DDS ping-pong between two processes: the floor for a lockstep ROS graph.
+
+    python -m fxtsmc_tools.dds_pingpong pong                 # echoes /fxtsmc_ping to /fxtsmc_pong
+    python -m fxtsmc_tools.dds_pingpong ping --count 2000    # prints round trips per second
+
+Messages are std_msgs/Float64MultiArray with one value per joint, as the effort commands; QoS
+reliable, depth 1, as a lockstep exchange needs. Each side spins a single-threaded executor,
+as the nodes do, so the figure is what rclpy over this RMW can do per exchange.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+PING, PONG = "/fxtsmc_ping", "/fxtsmc_pong"
+QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def pong() -> int:
+    node = Node("fxtsmc_pong")
+    publisher = node.create_publisher(Float64MultiArray, PONG, QOS)
+    node.create_subscription(Float64MultiArray, PING, publisher.publish, QOS)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    return 0
+
+
+def ping(count: int, n_values: int, timeout_s: float) -> int:
+    node = Node("fxtsmc_ping")
+    publisher = node.create_publisher(Float64MultiArray, PING, QOS)
+    replies = []
+    node.create_subscription(Float64MultiArray, PONG, lambda msg: replies.append(msg.data[0]), QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    deadline = time.monotonic() + timeout_s
+    while publisher.get_subscription_count() < 1 or node.count_publishers(PONG) < 1:
+        if time.monotonic() > deadline:
+            print("dds_pingpong: no pong process answered", file=sys.stderr)
+            return 1
+        executor.spin_once(timeout_sec=0.05)
+    message = Float64MultiArray(data=[0.0] * n_values)
+
+    def exchange(k: int) -> None:
+        message.data[0] = float(k)
+        publisher.publish(message)
+        while not replies or replies[-1] != float(k):
+            executor.spin_once(timeout_sec=1.0)
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no reply to ping {k}")
+
+    try:
+        for k in range(min(100, count)):  # warm-up: the first exchanges complete matching
+            exchange(-1 - k)
+        start = time.perf_counter()
+        for k in range(count):
+            exchange(k)
+        elapsed = time.perf_counter() - start
+    except TimeoutError as error:
+        print(f"dds_pingpong: {error}", file=sys.stderr)
+        return 1
+    print(json.dumps({"round_trips": count, "elapsed_s": elapsed, "round_trips_per_s": count / elapsed}))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="dds_pingpong", description=__doc__.strip().splitlines()[0])
+    parser.add_argument("role", choices=("ping", "pong"))
+    parser.add_argument("--count", type=int, default=2000)
+    parser.add_argument("--values", type=int, default=3, help="doubles per message (default 3)")
+    parser.add_argument("--timeout", type=float, default=60.0, help="give up after S seconds")
+    args = parser.parse_args(argv)
+    rclpy.init()
+    try:
+        return pong() if args.role == "pong" else ping(args.count, args.values, args.timeout)
+    finally:
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""The bring-up's process group: no orphans, even when the supervisor is killed."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+from fxtsmc_tools.processes import ProcessGroup
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # A zombie still answers kill(0); read its state.
+    with open(f"/proc/{pid}/stat") as stat:
+        return stat.read().split()[2] != "Z"
+
+
+def _wait_until(condition, timeout_s: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_stop_ends_every_child_and_reports_exit_codes():
+    with ProcessGroup() as group:
+        sleeper = group.start("sleeper", ["sleep", "60"])
+        # A child that ignores SIGINT is escalated to SIGTERM.
+        stubborn = group.start("stubborn", [sys.executable, "-c",
+                                            "import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); time.sleep(60)"])
+        time.sleep(0.3)
+        codes = group.stop(grace_s=0.5)
+    assert codes == {"stubborn": -signal.SIGTERM, "sleeper": -signal.SIGINT}
+    assert not _alive(sleeper.process.pid) and not _alive(stubborn.process.pid)
+
+
+def test_a_crashed_child_is_reported():
+    with ProcessGroup() as group:
+        group.start("crasher", [sys.executable, "-c", "raise SystemExit(3)"])
+        group.start("sleeper", ["sleep", "60"])
+        assert _wait_until(lambda: group.exited())
+        assert [(c.name, c.returncode) for c in group.exited()] == [("crasher", 3)]
+
+
+def test_children_die_with_a_killed_supervisor(tmp_path):
+    pid_file = tmp_path / "pids"
+    supervisor = textwrap.dedent(f"""
+        import time
+        from fxtsmc_tools.processes import ProcessGroup
+        group = ProcessGroup()
+        pids = [group.start(f"s{{i}}", ["sleep", "60"]).process.pid for i in range(2)]
+        open({str(pid_file)!r}, "w").write(" ".join(map(str, pids)))
+        time.sleep(60)
+    """)
+    process = subprocess.Popen([sys.executable, "-c", supervisor])
+    try:
+        assert _wait_until(lambda: pid_file.exists() and pid_file.read_text().strip())
+        pids = [int(p) for p in pid_file.read_text().split()]
+        assert all(_alive(p) for p in pids)
+        process.kill()  # SIGKILL: no chance to clean up
+        process.wait(timeout=10)
+        assert _wait_until(lambda: not any(_alive(p) for p in pids))
+    finally:
+        process.kill()
