@@ -106,3 +106,37 @@ def test_metrics_by_hand():
     assert m.settling_time_s == pytest.approx(1.0)
     assert settling_time(t, np.ones((t.size, 1))) is None
     assert rmse(np.array([[3.0], [4.0]]))[0] == pytest.approx(np.sqrt(12.5))
+
+
+def test_streamed_metrics_equal_the_whole_tape_metrics(paper68_10khz):
+    from fxtsmc_sim.metrics import MetricsAccumulator
+
+    tape = paper68_10khz
+    whole = tape_metrics(tape)
+    accumulator = MetricsAccumulator(3)
+    rng = np.random.default_rng(0)
+    edges = np.sort(rng.choice(np.arange(1, tape.t.size), size=300, replace=False))
+    for chunk in np.split(np.arange(tape.t.size), edges):  # uneven batches, some of one sample
+        accumulator.add(tape.t[chunk], tape.e[chunk], tape.e_dot[chunk], tape.tau[chunk])
+    streamed = accumulator.result()
+    # Sums in another order: equal to rounding (relative 1e-12 covers 1e5 float64 additions).
+    np.testing.assert_allclose(streamed.rmse_position_rad, whole.rmse_position_rad, rtol=1e-12)
+    np.testing.assert_allclose(streamed.rmse_velocity_rad_s, whole.rmse_velocity_rad_s, rtol=1e-12)
+    assert streamed.peak_torque_start_nm == whole.peak_torque_start_nm
+    assert streamed.peak_torque_steady_nm == whole.peak_torque_steady_nm
+    assert streamed.settling_time_s == whole.settling_time_s
+
+
+def test_streamed_settling_time_across_batches():
+    from fxtsmc_sim.metrics import MetricsAccumulator
+
+    acc = MetricsAccumulator(1)
+    t = np.arange(0.0, 10.0, 0.05)
+    e = np.where((t < 1.0) | ((t > 4.0) & (t < 4.2)), 0.5, 0.0)[:, None]
+    for i in range(t.size):  # one sample at a time
+        acc.add(t[i], e[i], np.zeros(1), np.zeros(1))
+    assert acc.result().settling_time_s == pytest.approx(4.2)
+    acc.add([10.0], [[0.5]], [[0.0]], [[0.0]])  # ends outside: never settled
+    assert acc.result().settling_time_s is None
+    with pytest.raises(ValueError, match="too short"):
+        MetricsAccumulator(1).result()

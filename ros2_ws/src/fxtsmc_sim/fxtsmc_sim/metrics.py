@@ -25,11 +25,8 @@ class TrackingMetrics:
         return dataclasses.asdict(self)
 
 
-def _window(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
-    mask = (t >= window[0] - _WINDOW_SLACK_S) & (t <= window[1] + _WINDOW_SLACK_S)
-    if not mask.any():
-        raise ValueError(f"the tape ({t[0]:g} to {t[-1]:g} s) has no sample in {window} s")
-    return mask
+def _in_window(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+    return (t >= window[0] - _WINDOW_SLACK_S) & (t <= window[1] + _WINDOW_SLACK_S)
 
 
 def rmse(x: np.ndarray) -> np.ndarray:
@@ -50,15 +47,60 @@ def settling_time(t: np.ndarray, e: np.ndarray, tolerance: float = SETTLING_TOLE
 
 def tracking_metrics(t: np.ndarray, e: np.ndarray, e_dot: np.ndarray, tau: np.ndarray) -> TrackingMetrics:
     """Metrics from sampled errors e (m, n) rad, ė (m, n) rad/s and torques τ (m, n) N·m."""
-    in_rmse = _window(t, RMSE_WINDOW_S)
-    return TrackingMetrics(
-        rmse_position_rad=rmse(e[in_rmse]).tolist(),
-        rmse_velocity_rad_s=rmse(e_dot[in_rmse]).tolist(),
-        peak_torque_start_nm=np.max(np.abs(tau[_window(t, START_WINDOW_S)]), axis=0).tolist(),
-        peak_torque_steady_nm=np.max(np.abs(tau[_window(t, STEADY_WINDOW_S)]), axis=0).tolist(),
-        settling_time_s=settling_time(t, e),
-    )
+    accumulator = MetricsAccumulator(np.shape(e)[1])
+    accumulator.add(t, e, e_dot, tau)
+    return accumulator.result()
 
 
 def tape_metrics(tape) -> TrackingMetrics:
     return tracking_metrics(tape.t, tape.e, tape.e_dot, tape.tau)
+
+
+class MetricsAccumulator:
+    """The same metrics as `tracking_metrics`, accumulated sample by sample in constant memory,
+    for live runs and for reports that stream a bag. Samples must come in time order."""
+
+    def __init__(self, n_joints: int, tolerance: float = SETTLING_TOLERANCE_RAD) -> None:
+        self.tolerance = tolerance
+        self._square_sums = {"e": np.zeros(n_joints), "e_dot": np.zeros(n_joints)}
+        self._rmse_count = 0
+        self._peaks = {START_WINDOW_S: np.zeros(n_joints), STEADY_WINDOW_S: np.zeros(n_joints)}
+        self._peak_counts = dict.fromkeys(self._peaks, 0)
+        self._settled_from: float | None = None  # None: the latest sample is outside
+        self.sample_count = 0
+
+    def add(self, t, e, e_dot, tau) -> None:
+        """Add samples: t (m,) s, e (m, n) rad, ė (m, n) rad/s, τ (m, n) N·m (or one sample)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        e, e_dot, tau = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (e, e_dot, tau))
+        if t.size == 0:
+            return
+        in_rmse = _in_window(t, RMSE_WINDOW_S)
+        self._square_sums["e"] += np.sum(np.square(e[in_rmse]), axis=0)
+        self._square_sums["e_dot"] += np.sum(np.square(e_dot[in_rmse]), axis=0)
+        self._rmse_count += int(in_rmse.sum())
+        for window, peak in self._peaks.items():
+            inside = _in_window(t, window)
+            if inside.any():
+                np.maximum(peak, np.max(np.abs(tau[inside]), axis=0), out=peak)
+                self._peak_counts[window] += int(inside.sum())
+        # Settling: the first sample after the last one with some |e_i| ≥ tolerance.
+        outside = np.flatnonzero(np.any(np.abs(e) >= self.tolerance, axis=1))
+        if outside.size:
+            last = outside[-1]
+            self._settled_from = float(t[last + 1]) if last + 1 < t.size else None
+        elif self._settled_from is None:
+            self._settled_from = float(t[0])
+        self.sample_count += t.size
+
+    def result(self) -> TrackingMetrics:
+        for window, count in ((RMSE_WINDOW_S, self._rmse_count), *self._peak_counts.items()):
+            if count == 0:
+                raise ValueError(f"no sample in the window {window} s: the run is too short")
+        return TrackingMetrics(
+            rmse_position_rad=np.sqrt(self._square_sums["e"] / self._rmse_count).tolist(),
+            rmse_velocity_rad_s=np.sqrt(self._square_sums["e_dot"] / self._rmse_count).tolist(),
+            peak_torque_start_nm=self._peaks[START_WINDOW_S].tolist(),
+            peak_torque_steady_nm=self._peaks[STEADY_WINDOW_S].tolist(),
+            settling_time_s=self._settled_from,
+        )
