@@ -1,0 +1,135 @@
+"""Figures in the manner of the paper's Figures 1-8, from a run streamed in bounded memory.
+
+`PlotSeries` keeps every sample inside the zoom windows ([0, 0.1] s and [9.5, 9.6] s, as
+the paper's right-hand columns) and a thinned copy of the rest: when it holds more than
+`max_points` thinned samples it drops every other one, so memory stays flat however long
+the run. `write_figures` draws them with matplotlib (Agg, no display).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fxtsmc_sim.metrics import START_WINDOW_S, STEADY_WINDOW_S
+
+SIGNALS = ("q", "q_d", "e", "e_dot", "tau", "tau_p", "s", "k")
+ZOOM_WINDOWS_S = (START_WINDOW_S, STEADY_WINDOW_S)
+PAPER_ZOOM_SCALE = 1e-3  # the right-hand columns of Figures 2, 3, 6: [−1e-3, 1e-3]
+
+
+class PlotSeries:
+    """Samples to plot: `add(t, **signals)` with t (m,) and each signal (m, n) (k: (m,))."""
+
+    def __init__(self, max_points: int = 4000) -> None:
+        self.max_points = max_points
+        self._stride = 1  # keep every stride-th sample outside the zoom windows
+        self._seen = 0
+        self._thin: dict[str, list] = {name: [] for name in ("t", *SIGNALS)}
+        self._zoom: dict[str, list] = {name: [] for name in ("t", *SIGNALS)}
+
+    def add(self, t, **signals) -> None:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        index = self._seen + np.arange(t.size)
+        self._seen += t.size
+        in_zoom = np.zeros(t.size, dtype=bool)
+        for lo, hi in ZOOM_WINDOWS_S:
+            in_zoom |= (t >= lo - 1e-9) & (t <= hi + 1e-9)
+        for store, keep in ((self._zoom, in_zoom), (self._thin, index % self._stride == 0)):
+            if keep.any():
+                store["t"].append(t[keep])
+                for name in SIGNALS:
+                    if name in signals and signals[name] is not None:
+                        store[name].append(np.asarray(signals[name], dtype=float).reshape(t.size, -1)[keep])
+        if sum(len(x) for x in self._thin["t"]) > 2 * self.max_points:
+            self._thin = {name: [np.concatenate(parts)[::2]] if parts else [] for name, parts in self._thin.items()}
+            self._stride *= 2
+
+    def arrays(self, which: str = "thin") -> dict[str, np.ndarray]:
+        store = self._thin if which == "thin" else self._zoom
+        return {name: np.concatenate(parts) for name, parts in store.items() if parts}
+
+
+def write_figures(series: PlotSeries, directory: Path, *, title: str = "") -> list[Path]:
+    """Write fig1_tracking.png ... fig8_gain.png into `directory`; returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    directory.mkdir(parents=True, exist_ok=True)
+    thin, zoom = series.arrays("thin"), series.arrays("zoom")
+    if "t" not in thin:
+        raise ValueError("no samples to plot")
+    n = thin["q"].shape[1] if "q" in thin else thin["e"].shape[1]
+    written = []
+
+    def save(fig, name: str) -> None:
+        fig.suptitle(f"{title}  {fig.get_suptitle()}".strip())
+        fig.tight_layout()
+        path = directory / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+    def per_joint(signal: str, unit: str, name: str, figure_title: str, zoom_window, zoom_scale=None,
+                  overlay: str | None = None) -> None:
+        if signal not in thin:
+            return
+        columns = 2 if zoom_window is not None else 1
+        fig, axes = plt.subplots(n, columns, figsize=(5.5 * columns, 1.9 * n + 0.6), squeeze=False)
+        fig.suptitle(figure_title)
+        for i in range(n):
+            ax = axes[i, 0]
+            ax.plot(thin["t"], thin[signal][:, i], lw=0.8, label=signal)
+            if overlay and overlay in thin:
+                ax.plot(thin["t"], thin[overlay][:, i], lw=0.8, ls=":", label=overlay)
+                ax.legend(loc="upper right", fontsize=7)
+            ax.set_ylabel(f"joint {i + 1} [{unit}]")
+            ax.grid(alpha=0.3)
+            if zoom_window is not None and signal in zoom:
+                inside = (zoom["t"] >= zoom_window[0] - 1e-9) & (zoom["t"] <= zoom_window[1] + 1e-9)
+                zx = axes[i, 1]
+                zx.plot(zoom["t"][inside], zoom[signal][inside, i], lw=0.8)
+                zx.set_xlim(*zoom_window)
+                values = zoom[signal][inside, i]
+                if zoom_scale and values.size and np.max(np.abs(values)) <= zoom_scale:
+                    zx.set_ylim(-zoom_scale, zoom_scale)  # the paper's scale, where the data fits
+                zx.grid(alpha=0.3)
+        axes[-1, 0].set_xlabel("t [s]")
+        if columns == 2:
+            axes[-1, 1].set_xlabel("t [s]")
+        save(fig, name)
+
+    per_joint("q", "rad", "fig1_tracking.png", "Fig. 1: joint positions q and references q_d", None, overlay="q_d")
+    per_joint("e", "rad", "fig2_errors.png", "Fig. 2: tracking errors e", STEADY_WINDOW_S, PAPER_ZOOM_SCALE)
+    per_joint("e_dot", "rad/s", "fig3_velocity_errors.png", "Fig. 3: velocity errors ė", STEADY_WINDOW_S,
+              PAPER_ZOOM_SCALE)
+    per_joint("tau_p", "N·m", "fig4_perturbation.png", "Fig. 4: perturbation τ_p", None)
+    if "tau" in zoom:  # Figure 5 shows only the two windows
+        fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.6), squeeze=False)
+        fig.suptitle("Fig. 5: input torques τ")
+        for i in range(n):
+            for column, window in enumerate(ZOOM_WINDOWS_S):
+                inside = (zoom["t"] >= window[0] - 1e-9) & (zoom["t"] <= window[1] + 1e-9)
+                ax = axes[i, column]
+                ax.plot(zoom["t"][inside], zoom["tau"][inside, i], lw=0.8)
+                ax.set_xlim(*window)
+                ax.grid(alpha=0.3)
+            axes[i, 0].set_ylabel(f"joint {i + 1} [N·m]")
+        axes[-1, 0].set_xlabel("t [s]")
+        axes[-1, 1].set_xlabel("t [s]")
+        save(fig, "fig5_torques.png")
+    per_joint("s", "rad/s", "fig6_sliding_surface.png", "Fig. 6: sliding surface s (7)", STEADY_WINDOW_S,
+              PAPER_ZOOM_SCALE)
+    if "k" in thin:
+        fig, ax = plt.subplots(figsize=(6, 3))
+        fig.suptitle("Fig. 8: time-varying gain k(t)")
+        ax.plot(thin["t"], thin["k"][:, 0], lw=0.8)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("k(t) [N·m]")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+        save(fig, "fig8_gain.png")
+    return written
