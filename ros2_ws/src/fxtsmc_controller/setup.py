@@ -15,5 +15,5 @@ setup(
     maintainer_email="fxtsmc@example.org",
     description="The nonsingular fixed-time sliding-mode law (Arteaga, Moulay, Defoort 2024) as a pure numpy core, and its controller node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["controller = fxtsmc_controller.controller_node:main"]},
 )

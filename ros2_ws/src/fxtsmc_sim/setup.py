@@ -16,5 +16,5 @@ setup(
     maintainer_email="fxtsmc@example.org",
     description="PyBullet plant, 3-DOF arm model, references, perturbations, scenarios and the in-process closed loop.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["plant = fxtsmc_sim.plant_node:main", "trajectory = fxtsmc_sim.trajectory_node:main"]},
 )

@@ -1,0 +1,165 @@
+"""Node `fxtsmc_controller`: the law (8) between /joint_states + /reference and the commands.
+
+For each joint state whose stamp matches a received reference (same sim time), it computes
+`control_torque` once and publishes exactly one command (labelled with the stamp it answers)
+and one diagnostics message. New gains are validated in the on-set callback and swapped in
+whole at the start of the next control step.
+"""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from fxtsmc_controller.gains import Gains, theorem_violations
+from fxtsmc_controller.law import control_torque
+from fxtsmc_controller.parameters import (
+    PARAMETERS, SPECS, descriptor, gains_from_parameters, joints_from_parameter,
+    torque_limit_from_parameter,
+)
+from fxtsmc_msgs_py import interface as fx
+
+REFERENCE_BUFFER = 16  # references kept while their joint state is on its way
+WARN_PERIOD_S = 2.0
+
+
+class ControllerNode(Node):
+    def __init__(self) -> None:
+        # The plant is the clock of this graph (DESIGN §3).
+        super().__init__("fxtsmc_controller", parameter_overrides=[Parameter("use_sim_time", value=True)])
+        # parameters, from the one table
+        for spec in PARAMETERS:
+            self.declare_parameter(spec.name, list(spec.default), descriptor(spec))
+        values = {spec.name: self.get_parameter(spec.name).value for spec in PARAMETERS}
+        gains = gains_from_parameters(Gains(), values)
+        if isinstance(gains, str):
+            raise ValueError(gains)
+        joints = joints_from_parameter(values["joints"], gains.n_joints)
+        limit = torque_limit_from_parameter(values["torque_limit"], gains.n_joints)
+        for result in (joints, limit):
+            if isinstance(result, str):
+                raise ValueError(result)
+        self._joints, self._gains, self._torque_limit = joints, gains, limit
+        self._theorem_ok = self._check_theorem(gains)
+        self._next = None  # (gains, torque_limit, theorem_ok) validated, applied at the next step
+        self._counters = dict(commands=0, bad_joint_states=0, bad_references=0, gain_updates=0)
+        self._pending_state = None
+        self._references = collections.OrderedDict()  # t_ns -> ReferenceMsgSample
+        self.add_pre_set_parameters_callback(self._integers_as_floats)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        # publishers
+        self._command_pub = self.create_publisher(
+            Float64MultiArray, fx.TOPIC_COMMANDS, fx.STREAM_QOS)
+        self._diagnostics_pub = self.create_publisher(
+            Float64MultiArray, fx.TOPIC_DIAGNOSTICS, fx.STREAM_QOS)
+        # subscriptions
+        self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS)
+        self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.LOOP_QOS)
+
+    def _check_theorem(self, gains: Gains) -> bool:
+        """True when the gains meet Theorem 1's conditions; warns (throttled) otherwise."""
+        violations = theorem_violations(gains)
+        if violations:
+            self.get_logger().warning("gains accepted, but outside Theorem 1: " + "; ".join(violations),
+                                      throttle_duration_sec=WARN_PERIOD_S)
+        return not violations
+
+    def _integers_as_floats(self, parameters: list[Parameter]) -> list[Parameter]:
+        """An integer list set on a float gain ("[250, 100, 35]") is stored as floats."""
+        return [
+            Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
+            if p.name in SPECS and SPECS[p.name].type == "double_array"
+            and p.type_ == Parameter.Type.INTEGER_ARRAY else p
+            for p in parameters
+        ]
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Validate, then apply (at the next control step); reject with the reason."""
+        changes = {p.name: p.value for p in parameters if p.name in SPECS}
+        if not changes:
+            return SetParametersResult(successful=True)
+        gains, limit = (self._gains, self._torque_limit) if self._next is None else self._next[:2]
+        gains = gains_from_parameters(gains, changes)
+        if isinstance(gains, str):
+            return SetParametersResult(successful=False, reason=gains)
+        if "torque_limit" in changes:
+            limit = torque_limit_from_parameter(changes["torque_limit"], gains.n_joints)
+            if isinstance(limit, str):
+                return SetParametersResult(successful=False, reason=limit)
+        self._next = (gains, limit, self._check_theorem(gains))
+        return SetParametersResult(successful=True)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            self._pending_state = fx.joint_state_from_msg(msg, self._joints)
+        except ValueError as error:
+            self._counters["bad_joint_states"] += 1
+            self.get_logger().warning(f"joint state refused: {error}", throttle_duration_sec=WARN_PERIOD_S)
+            return
+        self._try_step()
+
+    def _on_reference(self, msg: JointTrajectory) -> None:
+        try:
+            reference = fx.reference_from_msg(msg, self._joints)
+        except ValueError as error:
+            self._counters["bad_references"] += 1
+            self.get_logger().warning(f"reference refused: {error}", throttle_duration_sec=WARN_PERIOD_S)
+            return
+        self._references[reference.t_ns] = reference
+        while len(self._references) > REFERENCE_BUFFER:
+            self._references.popitem(last=False)
+        self._try_step()
+
+    def _try_step(self) -> None:
+        """One control step when the pending joint state has its reference (same stamp)."""
+        state = self._pending_state
+        if state is None or state.t_ns not in self._references:
+            return  # no reference yet: no command
+        reference = self._references[state.t_ns]
+        self._pending_state = None
+        if self._next is not None:  # new gains, swapped in whole
+            (self._gains, self._torque_limit, self._theorem_ok), self._next = self._next, None
+            self._counters["gain_updates"] += 1
+        terms = control_torque(state.q, state.q_dot, reference.q_d, reference.q_dot_d,
+                               self._gains, self._torque_limit)
+        if not np.all(np.isfinite(terms.tau)):  # only with torque_limit = inf and huge s
+            self.get_logger().error(f"non-finite torque {terms.tau.tolist()}; no command",
+                                    throttle_duration_sec=WARN_PERIOD_S)
+            return
+        self._command_pub.publish(fx.command_msg(terms.tau, answers_ns=state.t_ns))
+        self._counters["commands"] += 1
+        self._diagnostics_pub.publish(fx.diagnostics_msg(
+            t=state.t_ns / 1e9, e=terms.e, e_dot=terms.e_dot, s=terms.s, tau=terms.tau, k=terms.k,
+            theorem_ok=float(self._theorem_ok), **self._counters,
+        ))
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ControllerNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGTERM shut the context down while spin() was building its wait set: a clean stop.
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

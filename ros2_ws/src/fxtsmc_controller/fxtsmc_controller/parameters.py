@@ -1,0 +1,139 @@
+"""The controller node's ROS parameters, declared once (generate_parameter_library style).
+
+PARAMETERS is the single table; `descriptor` builds the rcl ParameterDescriptor of a row;
+`gains_from_parameters` and `torque_limit_from_parameter` are the pure checks the node's
+on-set callback runs (tested without ROS). Gains are validated by `Gains` itself (GainError
+names the gain and the rule), so the table does not repeat those rules.
+
+rclpy enforces FloatingPointRange only for DOUBLE parameters; every gain here is a
+DOUBLE_ARRAY, so its range is stated in the descriptor and enforced by the checks below.
+The numeric arrays use dynamic typing so that a wrong type is refused by our callback with
+a reason naming the gain (rclpy's own type check does not name it), and an integer list
+such as [250, 100, 35] is accepted as floats.
+"""
+
+from __future__ import annotations
+
+import array
+import dataclasses
+import math
+
+import numpy as np
+
+from fxtsmc_controller.gains import PAPER_GAINS, GainError, Gains
+
+# The arm3 robot's URDF effort limits (fxtsmc_sim.robot.ARM3); the plant enforces its own.
+ARM3_TORQUE_LIMIT = (1000.0, 800.0, 500.0)
+ARM3_JOINTS = ("joint1", "joint2", "joint3")
+
+
+@dataclasses.dataclass(frozen=True)
+class ParameterSpec:
+    name: str
+    type: str  # "double_array" or "string_array"
+    default: tuple
+    units: str
+    range: tuple[float, float] | None  # every entry within [low, high]
+    description: str
+    read_only: bool = False
+
+
+PARAMETERS = (
+    ParameterSpec("joints", "string_array", ARM3_JOINTS, "", None,
+                  "controlled joints, in command order (one entry of every gain per joint)", True),
+    ParameterSpec("lambda_diag", "double_array", PAPER_GAINS["lambda_diag"], "1/s", (0.0, math.inf),
+                  "diagonal of Λ in the surface (7), s = ė + Λe + K_e τ_e"),
+    ParameterSpec("k_e", "double_array", PAPER_GAINS["k_e"], "1/s", (0.0, math.inf),
+                  "diagonal of K_e in the surface (7)"),
+    ParameterSpec("lambda_e", "double_array", PAPER_GAINS["lambda_e"], "", (0.0, math.inf),
+                  "λ_e of τ_e (5); condition (6) wants > 1.5/tanh(1) ≈ 1.969"),
+    ParameterSpec("lambda_s", "double_array", PAPER_GAINS["lambda_s"], "", (0.0, math.inf),
+                  "λ_s of τ_s (9); condition (10) wants > 1/tanh(1) ≈ 1.313"),
+    ParameterSpec("k_s", "double_array", PAPER_GAINS["k_s"], "N·m", (0.0, math.inf),
+                  "diagonal of K_s in the law (8)"),
+    ParameterSpec("k_v", "double_array", PAPER_GAINS["k_v"], "N·m·s³/rad³", (0.0, math.inf),
+                  "diagonal of K_v in the law (8), multiplies ‖s‖² s"),
+    ParameterSpec("k_poly", "double_array", PAPER_GAINS["k_poly"], "N·m per monomial", (0.0, math.inf),
+                  "c0..c7 of k(t) = c0 + c1‖e‖ + c2‖e‖² + c3‖ė‖ + c4‖ė‖‖e‖ + c5‖ė‖‖e‖² "
+                  "+ c6‖ė‖‖e‖³ + c7‖ė‖‖e‖⁴ (structure of b(t), eq. 15)"),
+    ParameterSpec("torque_limit", "double_array", ARM3_TORQUE_LIMIT, "N·m", (0.0, math.inf),
+                  "symmetric saturation of τ, one entry > 0 per joint (the actuators' limits)"),
+)
+SPECS = {spec.name: spec for spec in PARAMETERS}
+GAIN_NAMES = tuple(f.name for f in dataclasses.fields(Gains))
+
+
+def descriptor(spec: ParameterSpec):
+    """The rcl_interfaces ParameterDescriptor of one table row."""
+    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+
+    numeric = spec.type == "double_array"
+    constraints = []
+    if spec.range is not None:
+        constraints.append(f"every entry in [{spec.range[0]:g}, {spec.range[1]:g}]")
+    if spec.units:
+        constraints.append(f"units {spec.units}")
+    result = ParameterDescriptor(
+        name=spec.name,
+        type=ParameterType.PARAMETER_DOUBLE_ARRAY if numeric else ParameterType.PARAMETER_STRING_ARRAY,
+        description=spec.description,
+        additional_constraints="; ".join(constraints),
+        read_only=spec.read_only,
+        dynamic_typing=numeric,
+    )
+    if spec.type == "double" and spec.range is not None:  # the only type rclpy range-checks
+        result.floating_point_range = [FloatingPointRange(from_value=spec.range[0], to_value=spec.range[1])]
+    return result
+
+
+def _real_list(name: str, value) -> list[float] | str:
+    """A ROS parameter value as a list of floats, or an error string naming the parameter."""
+    if isinstance(value, (str, bytes, bool)) or not isinstance(value, (list, tuple, array.array, np.ndarray)):
+        return f"{name}: must be a list of real numbers (double array), got {value!r}"
+    if any(isinstance(v, (str, bytes, bool)) for v in value):
+        return f"{name}: must be a list of real numbers (double array), got {list(value)!r}"
+    return [float(v) for v in value]
+
+
+def gains_from_parameters(current: Gains, changes: dict) -> Gains | str:
+    """`current` with the gain parameters in `changes` ({name: value}) applied, as a new
+    validated Gains, or an error string naming the gain and the rule. Names that are not
+    gains are ignored. The number of joints cannot change (`joints` is read-only)."""
+    values = {}
+    for name, value in changes.items():
+        if name not in GAIN_NAMES:
+            continue
+        converted = _real_list(name, value)
+        if isinstance(converted, str):
+            return converted
+        values[name] = converted
+    try:
+        gains = current.replace(**values)
+    except GainError as error:
+        return str(error)
+    if gains.n_joints != current.n_joints:
+        return (f"{', '.join(values)}: needs one entry per joint ({current.n_joints}, as `joints`), "
+                f"got {gains.n_joints}")
+    return gains
+
+
+def torque_limit_from_parameter(value, n_joints: int) -> np.ndarray | str:
+    """The torque limit (n,) N·m, every entry > 0, or an error string."""
+    converted = _real_list("torque_limit", value)
+    if isinstance(converted, str):
+        return converted
+    limit = np.array(converted)
+    if limit.size != n_joints:
+        return f"torque_limit: needs one entry per joint ({n_joints}), got {limit.size}"
+    if not np.all(limit > 0.0):  # NaN fails this too
+        return f"torque_limit: every entry must be > 0 N·m (inf for none), got {limit.tolist()}"
+    return limit
+
+
+def joints_from_parameter(value, n_joints: int) -> tuple[str, ...] | str:
+    """The joint names, one per gain entry, distinct and non-empty, or an error string."""
+    if isinstance(value, (str, bytes)) or not all(isinstance(v, str) and v for v in value):
+        return f"joints: must be a list of non-empty names, got {value!r}"
+    if len(set(value)) != len(value) or len(value) != n_joints:
+        return f"joints: needs {n_joints} distinct names (one per gain entry), got {list(value)}"
+    return tuple(value)

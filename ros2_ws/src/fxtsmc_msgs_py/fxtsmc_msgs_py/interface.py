@@ -1,0 +1,287 @@
+"""The fxtsmc graph's interface: topic names, QoS profiles, and message <-> numpy conversion.
+
+Every decoder validates (sizes, joint names, finite values) and raises ValueError with a
+message naming the field; every encoder takes SI arrays and a sim time in integer nanoseconds.
+
+Topics (DESIGN §3):
+  /joint_states                  sensor_msgs/JointState: q (rad), q̇ (rad/s), applied τ (N·m),
+                                 header.stamp = sim time
+  /effort_controller/commands    std_msgs/Float64MultiArray: one effort (N·m) per joint, in the
+                                 controller's `joints` order (what ros2_control's
+                                 JointGroupEffortController takes)
+  /reference                     trajectory_msgs/JointTrajectory with one point (q_d, q̇_d, q̈_d)
+  /clock                         rosgraph_msgs/Clock, published by the plant
+  /perturbation                  std_msgs/Float64MultiArray in blocks: t (s), tau_p (N·m)
+  /fxtsmc_controller/diagnostics std_msgs/Float64MultiArray in blocks (see DIAGNOSTIC_BLOCKS)
+
+Blocks: a Float64MultiArray whose layout.dim are consecutive labelled blocks of `data`
+(dim[i].size entries each, dim[i].stride = dim[i].size), not the axes of one array. A bag of
+such messages can be decoded alone with `decode_blocks`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+TOPIC_JOINT_STATES = "/joint_states"
+TOPIC_COMMANDS = "/effort_controller/commands"
+TOPIC_REFERENCE = "/reference"
+TOPIC_CLOCK = "/clock"
+TOPIC_PERTURBATION = "/perturbation"
+TOPIC_DIAGNOSTICS = "/fxtsmc_controller/diagnostics"
+
+# Reliable, volatile, keep-last, in two depths.
+# STREAM_QOS: every publisher, and subscribers that only watch (bag recorders, tests). In
+#   lockstep nothing is lost unless a watcher lags by more than STREAM_DEPTH messages
+#   (1 s of states at 1 kHz); a keep-last writer never blocks the loop.
+# LOOP_QOS: the subscriptions that close the loop (controller, trajectory, plant). Lockstep
+#   has one state, one reference and one command in flight, so depth 1 drops nothing; free-
+#   running, the newest message is the one to act on.
+STREAM_DEPTH = 1000
+STREAM_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=STREAM_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+LOOP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+# The controller's diagnostics, in this order; n-joint blocks and scalars (size 1).
+DIAGNOSTIC_BLOCKS = (
+    "t",  # s, sim time of the joint state answered
+    "e",  # rad, e = q − q_d, eq. (2)
+    "e_dot",  # rad/s
+    "s",  # rad/s, sliding surface (7)
+    "tau",  # N·m, commanded torque (8) after the torque limit
+    "k",  # N·m, k(t) (structure of b(t), eq. 15)
+    "theorem_ok",  # 1 when gains.theorem_violations is empty, else 0
+    "commands",  # commands sent so far
+    "bad_joint_states",  # joint states refused so far
+    "bad_references",  # references refused so far
+    "gain_updates",  # gain sets applied so far
+)
+
+COMMAND_LABEL = "effort"
+_ANSWERS_TAG = "@t_ns="  # command label "effort@t_ns=<stamp>": the joint state it answers
+
+
+# ---------------------------------------------------------------- time
+
+
+def time_to_ns(t_s: float) -> int:
+    """Sim time in s -> integer nanoseconds (nearest)."""
+    return int(round(t_s * 1e9))
+
+
+def stamp_from_ns(t_ns: int) -> Time:
+    if t_ns < 0:
+        raise ValueError(f"stamp: sim time must be >= 0 ns, got {t_ns}")
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+def ns_from_stamp(stamp: Time) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def clock_msg(t_ns: int) -> Clock:
+    return Clock(clock=stamp_from_ns(t_ns))
+
+
+# ---------------------------------------------------------------- helpers
+
+
+def _vector(name: str, value, n: int | None = None) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.ndim != 1 or (n is not None and array.size != n):
+        expected = f"({n},)" if n is not None else "a flat list"
+        raise ValueError(f"{name}: expected shape {expected}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
+    return array
+
+
+def _order(field: str, names, joints: tuple[str, ...]) -> np.ndarray:
+    """Indices into a message's arrays that put them in `joints` order; ValueError when the
+    names are not exactly `joints` (in any order)."""
+    names = list(names)
+    unknown = [name for name in names if name not in joints]
+    missing = [joint for joint in joints if joint not in names]
+    if unknown or missing or len(names) != len(set(names)):
+        raise ValueError(
+            f"{field}: expected each of the joints {list(joints)} once, got {names}"
+            + (f" (unknown: {unknown})" if unknown else "")
+            + (f" (missing: {missing})" if missing else "")
+        )
+    return np.array([names.index(joint) for joint in joints], dtype=int)
+
+
+def _field(name: str, values, n: int, order: np.ndarray) -> np.ndarray:
+    return _vector(name, values, n)[order]
+
+
+# ---------------------------------------------------------------- /joint_states
+
+
+class JointStateSample(NamedTuple):
+    t_ns: int  # header.stamp, sim time
+    q: np.ndarray  # (n,) rad
+    q_dot: np.ndarray  # (n,) rad/s
+    effort: np.ndarray | None  # (n,) N·m, applied torque; None when the message has none
+
+
+def joint_state_msg(joints, q, q_dot, effort, t_ns: int) -> JointState:
+    """JointState for `joints` (names in order), stamped with the sim time t_ns."""
+    n = len(joints)
+    msg = JointState()
+    msg.header.stamp = stamp_from_ns(t_ns)
+    msg.name = list(joints)
+    msg.position = _vector("position", q, n).tolist()
+    msg.velocity = _vector("velocity", q_dot, n).tolist()
+    msg.effort = _vector("effort", effort, n).tolist()
+    return msg
+
+
+def joint_state_from_msg(msg: JointState, joints: tuple[str, ...]) -> JointStateSample:
+    """q, q̇ (and effort, if present) in `joints` order. ValueError for unknown or missing
+    names, wrong sizes or non-finite values."""
+    n = len(joints)
+    order = _order("joint_states.name", msg.name, joints)
+    effort = None
+    if len(msg.effort):
+        effort = _field("joint_states.effort", msg.effort, n, order)
+    return JointStateSample(
+        t_ns=ns_from_stamp(msg.header.stamp),
+        q=_field("joint_states.position", msg.position, n, order),
+        q_dot=_field("joint_states.velocity", msg.velocity, n, order),
+        effort=effort,
+    )
+
+
+# ---------------------------------------------------------------- /effort_controller/commands
+
+
+def command_msg(tau, answers_ns: int | None = None) -> Float64MultiArray:
+    """One effort per joint. The layout's label records the stamp of the joint state this
+    command answers ("effort@t_ns=..."), so a lockstep plant can tell a late answer from the
+    one it waits for; ros2_control ignores the layout and reads only `data`."""
+    tau = _vector("command", tau)
+    label = COMMAND_LABEL if answers_ns is None else f"{COMMAND_LABEL}{_ANSWERS_TAG}{int(answers_ns)}"
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=tau.size, stride=tau.size)]
+    msg.data = tau.tolist()
+    return msg
+
+
+def command_from_msg(msg: Float64MultiArray, n: int) -> tuple[np.ndarray, int | None]:
+    """(τ (n,) N·m, stamp in ns of the joint state it answers or None). ValueError for a wrong
+    length or a non-finite entry."""
+    tau = _vector("command", msg.data, n)
+    answers_ns = None
+    if len(msg.layout.dim) and _ANSWERS_TAG in msg.layout.dim[0].label:
+        try:
+            answers_ns = int(msg.layout.dim[0].label.split(_ANSWERS_TAG, 1)[1])
+        except ValueError:
+            raise ValueError(f"command: unreadable label {msg.layout.dim[0].label!r}") from None
+    return tau, answers_ns
+
+
+# ---------------------------------------------------------------- /reference
+
+
+class ReferenceMsgSample(NamedTuple):
+    t_ns: int
+    q_d: np.ndarray  # (n,) rad
+    q_dot_d: np.ndarray  # (n,) rad/s
+    q_ddot_d: np.ndarray | None  # (n,) rad/s², None when the point has no accelerations
+
+
+def reference_msg(joints, q_d, q_dot_d, q_ddot_d, t_ns: int) -> JointTrajectory:
+    """JointTrajectory with one point: the reference at sim time t_ns (time_from_start = 0)."""
+    n = len(joints)
+    msg = JointTrajectory()
+    msg.header.stamp = stamp_from_ns(t_ns)
+    msg.joint_names = list(joints)
+    msg.points = [
+        JointTrajectoryPoint(
+            positions=_vector("reference.positions", q_d, n).tolist(),
+            velocities=_vector("reference.velocities", q_dot_d, n).tolist(),
+            accelerations=_vector("reference.accelerations", q_ddot_d, n).tolist(),
+            time_from_start=Duration(sec=0, nanosec=0),
+        )
+    ]
+    return msg
+
+
+def reference_from_msg(msg: JointTrajectory, joints: tuple[str, ...]) -> ReferenceMsgSample:
+    """q_d, q̇_d (and q̈_d, if present) in `joints` order from a one-point JointTrajectory."""
+    n = len(joints)
+    order = _order("reference.joint_names", msg.joint_names, joints)
+    if len(msg.points) != 1:
+        raise ValueError(f"reference: expected exactly one point, got {len(msg.points)}")
+    point = msg.points[0]
+    q_ddot_d = None
+    if len(point.accelerations):
+        q_ddot_d = _field("reference.accelerations", point.accelerations, n, order)
+    return ReferenceMsgSample(
+        t_ns=ns_from_stamp(msg.header.stamp),
+        q_d=_field("reference.positions", point.positions, n, order),
+        q_dot_d=_field("reference.velocities", point.velocities, n, order),
+        q_ddot_d=q_ddot_d,
+    )
+
+
+# ---------------------------------------------------------------- blocks (diagnostics, τ_p)
+
+
+def blocks_msg(blocks: dict) -> Float64MultiArray:
+    """Labelled blocks -> Float64MultiArray; scalars become blocks of size 1. Values may be
+    non-finite (diagnostics report what happened)."""
+    msg = Float64MultiArray()
+    data = []
+    for label, value in blocks.items():
+        array = np.atleast_1d(np.asarray(value, dtype=float))
+        if array.ndim != 1:
+            raise ValueError(f"block {label!r}: expected a scalar or a flat list, got {array.shape}")
+        msg.layout.dim.append(MultiArrayDimension(label=label, size=array.size, stride=array.size))
+        data.append(array)
+    msg.data = np.concatenate(data).tolist() if data else []
+    return msg
+
+
+def decode_blocks(msg: Float64MultiArray) -> dict[str, np.ndarray]:
+    """Float64MultiArray in blocks -> {label: array}. ValueError when the sizes do not add up
+    to len(data) or a label repeats."""
+    data = np.asarray(msg.data, dtype=float)
+    sizes = [dim.size for dim in msg.layout.dim]
+    labels = [dim.label for dim in msg.layout.dim]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"blocks: labels repeat: {labels}")
+    if sum(sizes) + msg.layout.data_offset != data.size:
+        raise ValueError(f"blocks: sizes {sizes} do not add up to {data.size} entries")
+    bounds = np.cumsum([msg.layout.data_offset, *sizes])
+    return {label: data[start:end] for label, start, end in zip(labels, bounds[:-1], bounds[1:])}
+
+
+def diagnostics_msg(**blocks) -> Float64MultiArray:
+    """The controller's diagnostics: exactly the blocks of DIAGNOSTIC_BLOCKS, in that order."""
+    if set(blocks) != set(DIAGNOSTIC_BLOCKS):
+        raise ValueError(f"diagnostics: expected blocks {DIAGNOSTIC_BLOCKS}, got {tuple(blocks)}")
+    return blocks_msg({label: blocks[label] for label in DIAGNOSTIC_BLOCKS})
+
+
+def perturbation_msg(tau_p, t_ns: int) -> Float64MultiArray:
+    """τ_p (N·m) acting from sim time t_ns, with the time (s) as a block of its own."""
+    return blocks_msg({"t": t_ns / 1e9, "tau_p": _vector("tau_p", tau_p)})

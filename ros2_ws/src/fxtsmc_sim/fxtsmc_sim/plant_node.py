@@ -1,0 +1,204 @@
+"""Node `fxtsmc_plant`: the PyBullet plant of model (1) behind /joint_states and the commands.
+
+It is the graph's clock: /clock, /joint_states (stamped with sim time; effort = the torque
+applied over the step that ended there) and /perturbation (τ_p from that time) go out together.
+
+mode "lockstep" (default): publish state k; wait for the command that answers it (its label
+  carries state k's stamp; an unlabelled command is taken as the answer); hold it for the
+  physics/control substeps; publish state k+1. State 0 goes out once `min_subscribers`
+  subscriptions of /joint_states and a command publisher are matched; the current state is
+  republished when no answer comes within `republish_timeout_s` (wall), so a message lost
+  during discovery does not hang.
+mode "free": after the same handshake, physics on a wall-clock timer at the physics rate times
+  `real_time_factor` (sim s per wall s), the latest command held (zero-order hold), torque
+  zeroed when no valid command came for `watchdog_timeout_s` (wall). The command then lags the
+  state by the graph's latency; the paper's stiff law tolerates about one control period.
+A refused command (wrong length, non-finite) is counted and warned about (throttled); the
+held torque stays (in lockstep, the step still advances). At `duration_s` the plant publishes
+its last state and stops. `~/reset` (std_srvs/Trigger) restarts the scenario from time 0.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from fxtsmc_msgs_py import interface as fx
+from fxtsmc_sim.closed_loop import physics_steps_per_control_step
+from fxtsmc_sim.plant import PyBulletPlant
+from fxtsmc_sim.scenarios import get_scenario
+
+HANDSHAKE_PERIOD_S = 0.01  # wall; how often the plant checks matching and answer timeouts
+WARN_PERIOD_S = 2.0
+MODES = ("lockstep", "free")
+
+
+class PlantNode(Node):
+    def __init__(self) -> None:
+        super().__init__("fxtsmc_plant")
+        # parameters
+        self._scenario = get_scenario(self.declare_parameter("scenario", "paper68").value)
+        physics_rate_hz = float(self.declare_parameter("physics_rate_hz", 1000.0).value)
+        control_rate_hz = float(self.declare_parameter("control_rate_hz", 1000.0).value)
+        self._mode = self.declare_parameter("mode", "lockstep").value
+        self._perturbation_on = bool(self.declare_parameter("perturbation", True).value)
+        self._duration_s = float(self.declare_parameter("duration_s", self._scenario.duration_s).value)
+        self._republish_timeout_s = float(self.declare_parameter("republish_timeout_s", 0.5).value)
+        self._watchdog_timeout_s = float(self.declare_parameter("watchdog_timeout_s", 0.1).value)
+        self._min_subscribers = int(self.declare_parameter("min_subscribers", 1).value)
+        real_time_factor = float(self.declare_parameter("real_time_factor", 1.0).value)
+        if self._mode not in MODES:
+            raise ValueError(f"mode: expected one of {MODES}, got {self._mode!r}")
+        for name, value in (("real_time_factor", real_time_factor), ("duration_s", self._duration_s),
+                            ("republish_timeout_s", self._republish_timeout_s),
+                            ("watchdog_timeout_s", self._watchdog_timeout_s)):
+            if not value > 0.0:
+                raise ValueError(f"{name}: must be > 0, got {value!r}")
+        self._substeps = physics_steps_per_control_step(control_rate_hz, physics_rate_hz)
+        robot = self._scenario.robot
+        self._plant = PyBulletPlant(
+            urdf_path=robot.urdf_path, joint_names=robot.joint_names, physics_rate_hz=physics_rate_hz,
+            damping=robot.damping, effort_limits=robot.effort_limits,
+        )
+        self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
+        self._bad_commands = 0
+        self._waiting_ns = None  # lockstep: stamp of the published state awaiting its answer
+        self._published_at = 0.0  # wall time of that publication
+        self._started = self._done = False
+        self._last_command_at = -np.inf  # free mode watchdog, wall time
+        # publishers
+        self._clock_pub = self.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
+        self._state_pub = self.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.STREAM_QOS)
+        self._perturbation_pub = self.create_publisher(Float64MultiArray, fx.TOPIC_PERTURBATION, fx.STREAM_QOS)
+        # subscriptions and services
+        self._command_sub = self.create_subscription(
+            Float64MultiArray, fx.TOPIC_COMMANDS, self._on_command, fx.LOOP_QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        # timers (free mode's physics timer starts with the handshake)
+        self._physics_period_s, self._ticks = 1.0 / (physics_rate_hz * real_time_factor), 0
+        self.create_timer(HANDSHAKE_PERIOD_S, self._on_handshake_timer)
+
+    # ------------------------------------------------------------ helpers
+
+    def _perturbation(self) -> np.ndarray | None:
+        return self._scenario.perturbation.torque(self._plant.time) if self._perturbation_on else None
+
+    def _publish_state(self) -> None:
+        """/clock, /perturbation, /joint_states for the current sim time."""
+        t_ns = fx.time_to_ns(self._plant.time)
+        state = self._plant.state()
+        tau_p = self._perturbation()
+        self._clock_pub.publish(fx.clock_msg(t_ns))
+        self._perturbation_pub.publish(
+            fx.perturbation_msg(np.zeros(self._plant.n_joints) if tau_p is None else tau_p, t_ns))
+        self._state_pub.publish(fx.joint_state_msg(
+            self._plant.joint_names, state.q, state.q_dot, self._plant.applied_torque, t_ns))
+        self._waiting_ns, self._published_at = t_ns, time.monotonic()
+
+    def _step(self) -> None:
+        """One physics step with the held torque and τ_p(t)."""
+        self._plant.step(self._perturbation())
+
+    def _at_horizon(self) -> bool:
+        return self._plant.time >= self._duration_s - 0.5 * self._plant.time_step
+
+    def _read_command(self, msg: Float64MultiArray) -> tuple[np.ndarray | None, int | None]:
+        """(τ, stamp it answers); τ is None for a refused command (counted, warned)."""
+        try:
+            return fx.command_from_msg(msg, self._plant.n_joints)
+        except ValueError as error:
+            self._bad_commands += 1
+            self.get_logger().warning(
+                f"command refused ({self._bad_commands} so far), torque held: {error}",
+                throttle_duration_sec=WARN_PERIOD_S)
+            return None, None
+
+    # ------------------------------------------------------------ callbacks
+
+    def _on_handshake_timer(self) -> None:
+        if self._done:
+            return
+        if not self._started:
+            if (self._state_pub.get_subscription_count() >= self._min_subscribers
+                    and self._command_sub.get_publisher_count()):
+                self._started = True
+                self._publish_state()
+                if self._mode == "free":
+                    self.create_timer(self._physics_period_s, self._on_physics_timer)
+        elif self._mode == "lockstep" and time.monotonic() - self._published_at > self._republish_timeout_s:
+            self.get_logger().info(
+                f"no answer to the state at t = {self._waiting_ns / 1e9:.6f} s; republishing",
+                throttle_duration_sec=WARN_PERIOD_S)
+            self._publish_state()
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        if self._mode == "lockstep" and self._waiting_ns is None:
+            return  # not started, or at the horizon
+        tau, answers_ns = self._read_command(msg)
+        if tau is not None:
+            if self._mode == "lockstep" and answers_ns not in (None, self._waiting_ns):
+                return  # a late answer to a state already answered
+            self._plant.set_torque(tau)
+            self._last_command_at = time.monotonic()
+        if self._mode == "free":
+            return
+        for _ in range(self._substeps):  # zero-order hold over the physics substeps
+            self._step()
+        self._done = self._at_horizon()
+        self._publish_state()
+        if self._done:
+            self._waiting_ns = None
+            self.get_logger().info(f"horizon {self._duration_s:g} s reached; stopped")
+
+    def _on_physics_timer(self) -> None:
+        if self._done:
+            return
+        if time.monotonic() - self._last_command_at > self._watchdog_timeout_s:
+            self._plant.set_torque(np.zeros(self._plant.n_joints))  # stale commands: zero torque
+        self._step()
+        self._ticks += 1
+        if self._ticks % self._substeps == 0:
+            self._done = self._at_horizon()
+            self._publish_state()
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
+        self._done, self._last_command_at, self._ticks = False, -np.inf, 0
+        if self._started:
+            self._publish_state()
+        response.success, response.message = True, f"{self._scenario.name} reset to t = 0"
+        return response
+
+    def destroy_node(self) -> None:
+        self._plant.close()
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlantNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGTERM shut the context down while spin() was building its wait set: a clean stop.
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,71 @@
+"""Node `fxtsmc_trajectory`: the scenario's reference q_d, q̇_d, q̈_d on /reference.
+
+Driven by /clock, not by a timer: for every clock tick t (the plant publishes one with each
+joint state) it publishes the reference at exactly t, stamped t, so the controller finds the
+reference of each state by its stamp and lockstep runs stay exact.
+
+With `time_grid_hz` > 0 the stamp is snapped to the plant's physics grid before sampling:
+t = round(t_ns · f / 1e9) · (1/f), the same float the plant's clock `step · (1/f)` holds, so
+the reference is bit-identical to the in-process loop's `reference.sample(plant.time)`.
+"""
+
+from __future__ import annotations
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import JointTrajectory
+
+from fxtsmc_msgs_py import interface as fx
+from fxtsmc_sim.scenarios import get_scenario
+
+
+def sample_time_s(t_ns: int, time_grid_hz: float) -> float:
+    """The sim time (s) at which to sample the reference for a stamp of t_ns."""
+    if time_grid_hz > 0.0:
+        return round(t_ns * time_grid_hz / 1e9) * (1.0 / time_grid_hz)
+    return t_ns / 1e9
+
+
+class TrajectoryNode(Node):
+    def __init__(self) -> None:
+        super().__init__("fxtsmc_trajectory", parameter_overrides=[Parameter("use_sim_time", value=True)])
+        # parameters
+        scenario = get_scenario(self.declare_parameter("scenario", "paper68").value)
+        self._time_grid_hz = float(self.declare_parameter("time_grid_hz", 0.0).value)
+        self._joints = scenario.robot.joint_names
+        self._reference = scenario.reference
+        # publishers
+        self._reference_pub = self.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
+        # subscriptions
+        self.create_subscription(Clock, fx.TOPIC_CLOCK, self._on_clock, fx.LOOP_QOS)
+
+    def _on_clock(self, msg: Clock) -> None:
+        t_ns = fx.ns_from_stamp(msg.clock)
+        sample = self._reference.sample(sample_time_s(t_ns, self._time_grid_hz))
+        self._reference_pub.publish(
+            fx.reference_msg(self._joints, sample.q_d, sample.q_dot_d, sample.q_ddot_d, t_ns))
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = TrajectoryNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGTERM shut the context down while spin() was building its wait set: a clean stop.
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,113 @@
+"""The interface: message <-> numpy conversion round trips and its refusals (no ROS graph)."""
+
+import math
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from fxtsmc_msgs_py import interface as fx
+
+JOINTS = ("joint1", "joint2", "joint3")
+
+
+def test_stamps_are_integer_nanoseconds():
+    stamp = fx.stamp_from_ns(12_345_678_901)
+    assert (stamp.sec, stamp.nanosec) == (12, 345_678_901)
+    assert fx.ns_from_stamp(stamp) == 12_345_678_901
+    assert fx.time_to_ns(0.3) == 300_000_000
+    assert fx.ns_from_stamp(fx.clock_msg(7).clock) == 7
+    with pytest.raises(ValueError, match="stamp"):
+        fx.stamp_from_ns(-1)
+
+
+def test_joint_state_round_trip_is_exact_and_reorders_by_name():
+    q, q_dot, tau = np.array([0.1, -0.2, 1.5]), np.array([1e-17, 2.0, -3.0]), np.array([1.0, 2.0, 3.0])
+    msg = fx.joint_state_msg(JOINTS, q, q_dot, tau, 1_000_000)
+    sample = fx.joint_state_from_msg(msg, JOINTS)
+    assert sample.t_ns == 1_000_000
+    assert np.array_equal(sample.q, q) and np.array_equal(sample.q_dot, q_dot)
+    assert np.array_equal(sample.effort, tau)
+    reordered = fx.joint_state_from_msg(msg, ("joint3", "joint1", "joint2"))
+    assert np.array_equal(reordered.q, q[[2, 0, 1]])
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (dict(name=["joint1", "joint2", "wrist"]), "unknown: \\['wrist'\\]"),
+        (dict(name=["joint1", "joint2"]), "missing: \\['joint3'\\]"),
+        (dict(name=["joint1", "joint1", "joint3"]), "once"),
+        (dict(position=[0.0, math.nan, 0.0]), "position: every entry must be finite"),
+        (dict(velocity=[0.0, 0.0]), "velocity: expected shape \\(3,\\)"),
+        (dict(effort=[0.0, math.inf, 0.0]), "effort: every entry must be finite"),
+    ],
+)
+def test_bad_joint_states_are_refused_with_the_field(change, match):
+    msg = fx.joint_state_msg(JOINTS, np.zeros(3), np.zeros(3), np.zeros(3), 0)
+    for field, value in change.items():
+        setattr(msg, field, value)
+    with pytest.raises(ValueError, match=match):
+        fx.joint_state_from_msg(msg, JOINTS)
+
+
+def test_joint_state_without_effort_is_accepted():
+    msg = JointState(name=list(JOINTS), position=[0.0] * 3, velocity=[0.0] * 3)
+    assert fx.joint_state_from_msg(msg, JOINTS).effort is None
+
+
+def test_command_carries_the_stamp_it_answers():
+    msg = fx.command_msg([1.0, -2.0, 3.0], answers_ns=42)
+    assert msg.layout.dim[0].label == "effort@t_ns=42" and msg.layout.dim[0].size == 3
+    tau, answers_ns = fx.command_from_msg(msg, 3)
+    assert tau.tolist() == [1.0, -2.0, 3.0] and answers_ns == 42
+    # What ros2_control (or `ros2 topic pub`) sends: data only.
+    assert fx.command_from_msg(Float64MultiArray(data=[0.0, 0.0, 0.0]), 3)[1] is None
+
+
+@pytest.mark.parametrize("data, match", [([1.0, 2.0], "expected shape \\(3,\\)"),
+                                         ([1.0, math.nan, 0.0], "finite")])
+def test_bad_commands_are_refused(data, match):
+    with pytest.raises(ValueError, match=match):
+        fx.command_from_msg(Float64MultiArray(data=data), 3)
+
+
+def test_reference_round_trip():
+    msg = fx.reference_msg(JOINTS, [0.1, 0.2, 0.3], [1.0, 2.0, 3.0], [-1.0, -2.0, -3.0], 5)
+    assert len(msg.points) == 1 and msg.joint_names == list(JOINTS)
+    sample = fx.reference_from_msg(msg, ("joint2", "joint1", "joint3"))
+    assert sample.t_ns == 5
+    assert sample.q_d.tolist() == [0.2, 0.1, 0.3] and sample.q_ddot_d.tolist() == [-2.0, -1.0, -3.0]
+    msg.points.append(msg.points[0])
+    with pytest.raises(ValueError, match="exactly one point"):
+        fx.reference_from_msg(msg, JOINTS)
+
+
+def test_diagnostics_are_self_describing():
+    blocks = dict(t=0.001, e=[1.0, 2.0, 3.0], e_dot=[4.0, 5.0, 6.0], s=[7.0, 8.0, 9.0],
+                  tau=[-1.0, -2.0, -3.0], k=2.5, theorem_ok=1.0, commands=1.0,
+                  bad_joint_states=0.0, bad_references=0.0, gain_updates=0.0)
+    msg = fx.diagnostics_msg(**blocks)
+    assert [dim.label for dim in msg.layout.dim] == list(fx.DIAGNOSTIC_BLOCKS)
+    decoded = fx.decode_blocks(msg)
+    for label, value in blocks.items():
+        assert decoded[label].tolist() == np.atleast_1d(value).tolist()
+    with pytest.raises(ValueError, match="expected blocks"):
+        fx.diagnostics_msg(t=0.0)
+    msg.data = msg.data[:-1]
+    with pytest.raises(ValueError, match="do not add up"):
+        fx.decode_blocks(msg)
+
+
+def test_perturbation_blocks():
+    decoded = fx.decode_blocks(fx.perturbation_msg([3.0, 2.0, 1.0], 2_000_000_000))
+    assert decoded["t"].tolist() == [2.0] and decoded["tau_p"].tolist() == [3.0, 2.0, 1.0]
+
+
+def test_qos_is_reliable_keep_last():
+    from rclpy.qos import HistoryPolicy, ReliabilityPolicy
+
+    for qos in (fx.STREAM_QOS, fx.LOOP_QOS):
+        assert qos.reliability == ReliabilityPolicy.RELIABLE and qos.history == HistoryPolicy.KEEP_LAST
+    assert fx.LOOP_QOS.depth == 1 and fx.STREAM_QOS.depth >= 1000  # 1 s of states at 1 kHz
