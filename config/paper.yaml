@@ -1,16 +1,1 @@
-# The paper's simulation gains (Arteaga, Moulay & Defoort 2024, section 4), for
-#   ros2 run fxtsmc_controller controller --ros-args --params-file config/paper.yaml
-# Λ = 100 I, K_e = 150 I, λ_e = 3, λ_s = 2, K_s = diag(200, 100, 35), K_v = diag(150, 30, 10),
-# every coefficient c0..c7 of k(t) = 1 (structure of b(t), eq. 15). torque_limit: the arm3
-# URDF effort limits (N·m), which the plant enforces too.
-fxtsmc_controller:
-  ros__parameters:
-    joints: [joint1, joint2, joint3]
-    lambda_diag: [100.0, 100.0, 100.0]
-    k_e: [150.0, 150.0, 150.0]
-    lambda_e: [3.0, 3.0, 3.0]
-    lambda_s: [2.0, 2.0, 2.0]
-    k_s: [200.0, 100.0, 35.0]
-    k_v: [150.0, 30.0, 10.0]
-    k_poly: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
-    torque_limit: [1000.0, 800.0, 500.0]
+../ros2_ws/src/fxtsmc_controller/config/paper.yaml

@@ -16,6 +16,8 @@ mode "free": after the same handshake, physics on a wall-clock timer at the phys
 A refused command (wrong length, non-finite) is counted and warned about (throttled); the
 held torque stays (in lockstep, the step still advances). At `duration_s` the plant publishes
 its last state and stops. `~/reset` (std_srvs/Trigger) restarts the scenario from time 0.
+With `autostart` false the handshake also waits for `~/start` (std_srvs/Trigger), so that a
+bring-up can first make sure its recorder hears every topic.
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ class PlantNode(Node):
         self._republish_timeout_s = float(self.declare_parameter("republish_timeout_s", 0.5).value)
         self._watchdog_timeout_s = float(self.declare_parameter("watchdog_timeout_s", 0.1).value)
         self._min_subscribers = int(self.declare_parameter("min_subscribers", 1).value)
+        self._start_requested = bool(self.declare_parameter("autostart", True).value)
         real_time_factor = float(self.declare_parameter("real_time_factor", 1.0).value)
         if self._mode not in MODES:
             raise ValueError(f"mode: expected one of {MODES}, got {self._mode!r}")
@@ -82,6 +85,7 @@ class PlantNode(Node):
         self._command_sub = self.create_subscription(
             Float64MultiArray, fx.TOPIC_COMMANDS, self._on_command, fx.LOOP_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(Trigger, "~/start", self._on_start)
         # timers (free mode's physics timer starts with the handshake)
         self._physics_period_s, self._ticks = 1.0 / (physics_rate_hz * real_time_factor), 0
         self.create_timer(HANDSHAKE_PERIOD_S, self._on_handshake_timer)
@@ -127,7 +131,7 @@ class PlantNode(Node):
         if self._done:
             return
         if not self._started:
-            if (self._state_pub.get_subscription_count() >= self._min_subscribers
+            if (self._start_requested and self._state_pub.get_subscription_count() >= self._min_subscribers
                     and self._command_sub.get_publisher_count()):
                 self._started = True
                 self._publish_state()
@@ -168,6 +172,12 @@ class PlantNode(Node):
         if self._ticks % self._substeps == 0:
             self._done = self._at_horizon()
             self._publish_state()
+
+    def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._start_requested = True
+        response.success = True
+        response.message = "started" if self._started else "starting once the controller is matched"
+        return response
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)

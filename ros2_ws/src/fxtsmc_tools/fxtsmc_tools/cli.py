@@ -1,6 +1,7 @@
 """`fxtsmc`: the suite's command line.
 
     fxtsmc simulate --scenario paper68 --control-rate HZ --physics-rate HZ [--duration S] [--json]
+    fxtsmc bringup --scenario paper68 [--mode lockstep|free] [--duration S] [--json]
     fxtsmc robot [--samples N] [--seed S] [--json]
 """
 
@@ -66,6 +67,51 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     return 0
 
 
+def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from fxtsmc_sim.closed_loop import physics_steps_per_control_step
+    from fxtsmc_sim.scenarios import get_scenario
+
+    from fxtsmc_tools.bringup import BringupPlan, run_bringup
+    from fxtsmc_tools.tables import metrics_table
+
+    scenario = get_scenario(args.scenario)
+    try:
+        physics_steps_per_control_step(args.control_rate, args.physics_rate)
+    except ValueError as error:
+        parser.error(str(error))
+    duration = scenario.duration_s if args.duration is None else args.duration
+    if duration < 9.6:
+        parser.error(f"--duration must be at least 9.6 s to cover the metric windows, got {duration:g}")
+    plan = BringupPlan(scenario=scenario.name, mode=args.mode, duration_s=duration,
+                       control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate, bag_dir=None)
+    code, result = run_bringup(plan)
+    if code != 0:
+        print(f"fxtsmc bringup: {result.get('error', 'failed')}; every process it started is stopped",
+              file=sys.stderr)
+        if args.json:
+            print(json.dumps(result))
+        return code
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    title = (f"fxtsmc bringup: {scenario.name} ({scenario.description}), {args.mode}, control "
+             f"{args.control_rate:g} Hz, physics {args.physics_rate:g} Hz, {duration:g} s, through the ROS graph")
+    print(metrics_table(result, title=title, paper_columns=scenario.name == "paper68"))
+    print(f"wall time {result['wall_time_s']:.2f} s, {result['steps_per_s']:.0f} physics steps/s")
+    return 0
+
+
+def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
+    command.add_argument("--scenario", required=True, choices=sorted(scenarios))
+    command.add_argument("--control-rate", type=positive_number, default=10000.0, metavar="HZ",
+                         help="law sampling rate; the torque is held in between (default 10000)")
+    command.add_argument("--physics-rate", type=positive_number, default=10000.0, metavar="HZ",
+                         help="PyBullet step rate, a whole multiple of the control rate (default 10000)")
+    command.add_argument("--duration", type=positive_number, default=None, metavar="S",
+                         help="simulated time (default: the scenario's, 10 s)")
+    command.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+
+
 def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     import dataclasses
 
@@ -96,15 +142,15 @@ def build_parser() -> argparse.ArgumentParser:
     simulate = commands.add_parser(
         "simulate", help="run a scenario in-process (PyBullet plant, paper's law) and print its metrics",
     )
-    simulate.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
-    simulate.add_argument("--control-rate", type=positive_number, default=10000.0, metavar="HZ",
-                          help="law sampling rate; the torque is held in between (default 10000)")
-    simulate.add_argument("--physics-rate", type=positive_number, default=10000.0, metavar="HZ",
-                          help="PyBullet step rate, a whole multiple of the control rate (default 10000)")
-    simulate.add_argument("--duration", type=positive_number, default=None, metavar="S",
-                          help="simulated time (default: the scenario's, 10 s)")
-    simulate.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    _add_run_arguments(simulate, SCENARIOS)
     simulate.set_defaults(handler=_simulate, parser=simulate)
+    bringup = commands.add_parser(
+        "bringup", help="run a scenario through the ROS graph (plant, trajectory, controller processes)",
+    )
+    _add_run_arguments(bringup, SCENARIOS)
+    bringup.add_argument("--mode", choices=("lockstep", "free"), default="lockstep",
+                         help="plant stepping: lockstep (default, deterministic) or free-running")
+    bringup.set_defaults(handler=_bringup, parser=bringup)
     robot = commands.add_parser("robot", help="our 3-DOF arm: parameters and sampled model bounds")
     robot.add_argument("--samples", type=int, default=200_000, help="sampled states (default 200000)")
     robot.add_argument("--seed", type=int, default=0)

@@ -1,0 +1,159 @@
+"""`fxtsmc bringup`: the plant, trajectory and controller nodes as processes (a launch file's
+job), run to the horizon, every process stopped, the metrics of `fxtsmc simulate` printed.
+
+The bring-up's own node listens to the controller's diagnostics (t, e, ė, τ for every state
+it answered) and accumulates the metrics from them in constant memory, with a progress line.
+It exits non-zero when a node dies, when the run stalls, or when it is interrupted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import os
+import sys
+import time
+from pathlib import Path
+
+FAILED_NODE_EXIT = 3  # a node died or the run stalled
+INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
+STALL_TIMEOUT_S = 60.0  # wall seconds without a new diagnostics message
+
+
+@dataclasses.dataclass(frozen=True)
+class BringupPlan:
+    scenario: str
+    mode: str
+    duration_s: float
+    control_rate_hz: float
+    physics_rate_hz: float
+    bag_dir: Path | None  # None: do not record
+
+    @property
+    def expected_steps(self) -> int:
+        return int(round(self.duration_s * self.control_rate_hz))
+
+
+def default_bag_dir(scenario: str, root: Path = Path("bags")) -> Path:
+    """bags/<scenario>-<UTC timestamp>/, as rosbag2 names its folders."""
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y_%m_%d-%H_%M_%S")
+    return root / f"{scenario}-{stamp}"
+
+
+def node_commands(plan: BringupPlan, params_file: Path) -> list[tuple[str, list[str]]]:
+    """(name, argv) of each node, in start order; the plant last, as it starts the clock."""
+    python = sys.executable
+    rates = [f"physics_rate_hz:={plan.physics_rate_hz}", f"control_rate_hz:={plan.control_rate_hz}"]
+
+    def ros_args(*params: str) -> list[str]:
+        return ["--ros-args", *[x for p in params for x in ("-p", p)]]
+
+    return [
+        ("trajectory", [python, "-m", "fxtsmc_sim.trajectory_node",
+                        *ros_args(f"scenario:={plan.scenario}", f"time_grid_hz:={plan.physics_rate_hz}")]),
+        ("controller", [python, "-m", "fxtsmc_controller.controller_node",
+                        "--ros-args", "--params-file", str(params_file)]),
+        ("plant", [python, "-m", "fxtsmc_sim.plant_node",
+                   *ros_args(f"scenario:={plan.scenario}", f"mode:={plan.mode}", f"duration_s:={plan.duration_s}",
+                             *rates, "autostart:=false")]),
+    ]
+
+
+def paper_params_file() -> Path:
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("fxtsmc_controller")) / "config" / "paper.yaml"
+
+
+class _Progress:
+    """One line on stderr: sim time / horizon and steps per wall second, at most twice a second."""
+
+    def __init__(self, plan: BringupPlan) -> None:
+        self.plan, self.start, self.last = plan, time.monotonic(), 0.0
+        self.tty = sys.stderr.isatty()
+
+    def show(self, sim_time_s: float, steps: int, final: bool = False) -> None:
+        now = time.monotonic()
+        if not final and now - self.last < (0.5 if self.tty else 5.0):
+            return
+        self.last = now
+        rate = steps / max(now - self.start, 1e-9)
+        line = (f"{self.plan.scenario} {self.plan.mode}: t = {sim_time_s:7.3f} / {self.plan.duration_s:g} s, "
+                f"{steps} steps, {rate:7.0f} steps/s")
+        end = "\n" if final or not self.tty else ""
+        print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
+
+
+def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tuple[int, dict]:
+    """Run the graph for `plan`; (exit code, result dict with the metrics and run facts)."""
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
+
+    from fxtsmc_msgs_py import interface as fx
+    from fxtsmc_sim.metrics import MetricsAccumulator
+    from fxtsmc_tools.processes import ProcessGroup
+
+    env = dict(os.environ if env is None else env)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID") if k in env})
+    accumulator = MetricsAccumulator(3)
+    state = {"steps": 0, "t": 0.0, "last_at": time.monotonic(), "counters": {}}
+
+    def on_diagnostics(msg: Float64MultiArray) -> None:
+        blocks = fx.decode_blocks(msg)
+        accumulator.add(blocks["t"], blocks["e"], blocks["e_dot"], blocks["tau"])
+        state["steps"] += 1
+        state["t"] = float(blocks["t"][0])
+        state["last_at"] = time.monotonic()
+        state["counters"] = {name: int(blocks[name][0]) for name in ("bad_joint_states", "bad_references")}
+
+    rclpy.init()
+    node = Node("fxtsmc_bringup")
+    node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS)
+    start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
+    progress = _Progress(plan)
+    exit_code, failure = 0, None
+    started_at = time.monotonic()
+    group = ProcessGroup(env)
+    try:
+        for name, argv in node_commands(plan, paper_params_file()):
+            group.start(name, argv)
+        # Start the clock only once the plant serves ~/start and we hear the controller.
+        while not (start_client.service_is_ready() and node.count_publishers(fx.TOPIC_DIAGNOSTICS)):
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if group.exited() or time.monotonic() - started_at > STALL_TIMEOUT_S:
+                raise RuntimeError("the nodes did not come up")
+        start_client.call_async(Trigger.Request())
+        state["last_at"] = time.monotonic()
+        while state["steps"] < plan.expected_steps:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            progress.show(state["t"], state["steps"])
+            dead = group.exited()
+            if dead:
+                raise RuntimeError(", ".join(f"{c.name} exited with {c.returncode}" for c in dead))
+            if time.monotonic() - state["last_at"] > STALL_TIMEOUT_S:
+                raise RuntimeError(f"no progress for {STALL_TIMEOUT_S:g} s at t = {state['t']:.4f} s")
+        progress.show(state["t"], state["steps"], final=True)
+    except KeyboardInterrupt:
+        exit_code, failure = INTERRUPTED_EXIT, "interrupted"
+    except RuntimeError as error:
+        exit_code, failure = FAILED_NODE_EXIT, str(error)
+    finally:
+        wall = time.monotonic() - started_at
+        codes = group.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    result = {
+        "scenario": plan.scenario, "mode": plan.mode,
+        "control_rate_hz": plan.control_rate_hz, "physics_rate_hz": plan.physics_rate_hz,
+        "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes,
+        **state["counters"], "wall_time_s": wall,
+        "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / wall,
+    }
+    if failure:
+        result["error"] = failure
+        return exit_code, result
+    result.update(accumulator.result().as_dict())
+    return 0, result

@@ -1,0 +1,514 @@
+"""`ros2 bag` record/play/info/reindex: real processes, real DDS, checked with independent readers.
+
+The traffic comes from tests/bag_demo_publisher.py, whose message k of each topic carries known
+values; every recorded message is decoded by mcap_ros2 and by rosbags (neither is our code) and
+compared field by field with what was published.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+import bag_demo_publisher as demo
+from conftest import fresh_domain_id
+from fxtsmc_tools.bag import layout
+from fxtsmc_tools.bag.info import file_size_text, seconds_text
+from fxtsmc_tools.bag.player import scheduled
+from fxtsmc_tools.bag.storage import CHUNK_MAX_AGE_S, BagMessage
+from fxtsmc_tools.processes import ProcessGroup
+
+ROOT = Path(__file__).resolve().parents[1]
+TOOLS_SRC = ROOT / "ros2_ws" / "src" / "fxtsmc_tools"
+DEMO = str(Path(__file__).with_name("bag_demo_publisher.py"))
+BAG = [sys.executable, "-m", "fxtsmc_tools.bag"]
+TICKS = 200  # 2 s of the demo at 100 Hz: 100 /joint_states, 100 commands, 200 /clock
+HOUSEKEEPING_PERIOD_S = 0.1  # recorder timer that closes stale chunks (recorder.py)
+
+
+def _env(domain: int | None = None) -> dict:
+    """conftest's ros_env (localhost DDS, own domain), usable in module-scoped fixtures too,
+    with the bag package's sources first on PYTHONPATH."""
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(domain if domain is not None else fresh_domain_id())
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env["PYTHONPATH"] = os.pathsep.join([str(TOOLS_SRC), env.get("PYTHONPATH", "")])
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def _read_json_lines(stream) -> list[dict]:
+    return [json.loads(line) for line in stream.splitlines() if line.startswith("{")]
+
+
+def _wait_for_line(process: subprocess.Popen, key: str, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        line = process.stdout.readline()
+        if not line:
+            raise AssertionError(f"process ended before printing {key}")
+        if line.startswith("{") and key in json.loads(line):
+            return
+    raise AssertionError(f"no {key} line within {timeout_s} s")
+
+
+def _wait_for_file(path: Path, timeout_s: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not path.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert path.exists(), f"{path} not created within {timeout_s} s"
+
+
+def _record_demo(folder: Path, record_args: list[str], env: dict, *, ticks: int = TICKS):
+    """Record the demo traffic to `folder`; (published counts, recorder stderr, exit code)."""
+    with ProcessGroup(env) as group:
+        recorder = group.start("recorder", BAG + ["record", "-o", str(folder), *record_args],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        _wait_for_file(folder / f"{folder.name}_0.mcap")
+        publisher = group.start("publisher", [sys.executable, DEMO, "publish", "--ticks", str(ticks)],
+                                stdout=subprocess.PIPE, text=True)
+        out, _ = publisher.process.communicate(timeout=60)
+        codes = group.stop(["recorder"], grace_s=10)
+        _, err = recorder.process.communicate(timeout=10)
+    return _read_json_lines(out)[-1], err, codes["recorder"]
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """One recording of the demo traffic, named topics, finished with SIGINT."""
+    folder = tmp_path_factory.mktemp("bags") / "demo"
+    counts, err, code = _record_demo(
+        folder, ["-s", "mcap", "/joint_states", "/effort_controller/commands", "/clock"], _env())
+    return {"folder": folder, "mcap": folder / "demo_0.mcap", "counts": counts, "stderr": err,
+            "code": code}
+
+
+def _decoded_by_mcap_ros2(path: Path) -> dict[str, list]:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    by_topic: dict[str, list] = {}
+    with open(path, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            by_topic.setdefault(channel.topic, []).append((message, decoded))
+    return by_topic
+
+
+def _values(topic: str, msg) -> dict:
+    """Values of a message decoded by mcap_ros2 or rosbags (same attribute names as rclpy)."""
+    return demo.from_message(topic, msg)
+
+
+# --- recording: content ------------------------------------------------------------------
+
+def test_recorder_exits_cleanly_and_reports_counts(recorded):
+    assert recorded["code"] == 0, recorded["stderr"]
+    assert recorded["counts"] == demo.counts_for_ticks(TICKS)
+    for topic, count in recorded["counts"].items():
+        assert f"Topic: {topic} | Type: {demo.TOPICS[topic]} | Count: {count}" in recorded["stderr"]
+
+
+def test_progress_line_is_shown_while_recording(recorded):
+    assert "Recording: 3 topics," in recorded["stderr"] and "msg/s" in recorded["stderr"]
+
+
+def test_every_message_equals_what_was_published_mcap_ros2(recorded):
+    by_topic = _decoded_by_mcap_ros2(recorded["mcap"])
+    assert {t: len(m) for t, m in by_topic.items()} == recorded["counts"]
+    for topic, messages in by_topic.items():
+        for k, (_, decoded) in enumerate(messages):
+            assert _values(topic, decoded) == demo.expected(topic, k), (topic, k)
+
+
+def test_every_message_equals_what_was_published_rosbags(recorded):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+    typestore = get_typestore(Stores.EMPTY)
+    with Reader(recorded["folder"]) as reader:
+        types = {}
+        for connection in reader.connections:  # types from the bag's own schemas
+            types.update(get_types_from_msg(connection.msgdef.data, connection.msgtype))
+        typestore.register(types)
+        seen = dict.fromkeys(recorded["counts"], 0)
+        for connection, _, raw in reader.messages():
+            message = typestore.deserialize_cdr(raw, connection.msgtype)
+            assert _values(connection.topic, message) == demo.expected(connection.topic, seen[connection.topic])
+            seen[connection.topic] += 1
+        assert seen == recorded["counts"]
+        assert reader.message_count == sum(recorded["counts"].values())
+
+
+def test_log_times_are_reception_times_in_order(recorded):
+    by_topic = _decoded_by_mcap_ros2(recorded["mcap"])
+    log_times = [m.log_time for m, _ in by_topic["/clock"]]
+    assert log_times == sorted(log_times)
+    # 200 /clock messages at 100 Hz: about 2 s between first and last reception.
+    assert 1.5e9 < log_times[-1] - log_times[0] < 4e9
+    assert all(m.publish_time <= m.log_time for m, _ in by_topic["/clock"])
+
+
+# --- recording: layout -------------------------------------------------------------------
+
+def test_mcap_layout_is_rosbag2s(recorded):
+    from mcap.reader import make_reader
+
+    with open(recorded["mcap"], "rb") as stream:
+        reader = make_reader(stream)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        metadata = list(reader.iter_metadata())
+    schemas = {s.name: s for s in summary.schemas.values()}
+    assert set(schemas) == set(demo.TOPICS.values())
+    assert {s.encoding for s in schemas.values()} == {"ros2msg"}
+    joint_state = schemas["sensor_msgs/msg/JointState"].data.decode()
+    # Dependencies appended after the 80-'=' line and a MSG: header, nested ones too.
+    assert f"\n{'=' * 80}\nMSG: std_msgs/Header\n" in joint_state
+    assert f"\n{'=' * 80}\nMSG: builtin_interfaces/Time\n" in joint_state
+    assert joint_state.startswith(layout.read_installed_msg("sensor_msgs", "msg", "JointState"))
+    for channel in summary.channels.values():
+        assert channel.message_encoding == "cdr"
+        assert set(channel.metadata) == {"offered_qos_profiles", "topic_type_hash"}
+        schema_name = summary.schemas[channel.schema_id].name
+        assert channel.metadata["topic_type_hash"] == layout.installed_type_hash(schema_name)
+        assert channel.metadata["topic_type_hash"].startswith("RIHS01_")
+        offers = yaml.safe_load(channel.metadata["offered_qos_profiles"])
+        assert len(offers) == 1 and offers[0]["reliability"] == "reliable"
+        expected_durability = ("transient_local" if channel.topic == "/effort_controller/commands"
+                               else "volatile")
+        assert offers[0]["durability"] == expected_durability
+    assert [m.name for m in metadata] == ["rosbag2"]
+    assert set(metadata[0].metadata) == {"serialized_metadata", "ROS_DISTRO"}
+    stats = summary.statistics
+    assert stats.message_count == sum(recorded["counts"].values())
+    counts = {summary.channels[c].topic: n for c, n in stats.channel_message_counts.items()}
+    assert counts == recorded["counts"]
+    assert stats.chunk_count == len(summary.chunk_indexes) >= 1
+    assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    assert all(c.message_index_offsets for c in summary.chunk_indexes)
+    assert stats.metadata_count == 1 and stats.schema_count == 3 and stats.channel_count == 3
+
+
+def test_metadata_yaml_is_version_9(recorded):
+    with open(recorded["folder"] / "metadata.yaml") as meta:
+        info = yaml.safe_load(meta)["rosbag2_bagfile_information"]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert info["relative_file_paths"] == ["demo_0.mcap"]
+    assert info["message_count"] == sum(recorded["counts"].values())
+    assert info["ros_distro"] == "jazzy"
+    assert info["compression_format"] == "" and info["compression_mode"] == ""
+    assert "custom_data" in info
+    assert set(info["duration"]) == {"nanoseconds"}
+    assert set(info["starting_time"]) == {"nanoseconds_since_epoch"}
+    [file_info] = info["files"]
+    assert file_info["path"] == "demo_0.mcap" and file_info["message_count"] == info["message_count"]
+    topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    assert {n: t["message_count"] for n, t in topics.items()} == recorded["counts"]
+    for name, topic in topics.items():
+        meta = topic["topic_metadata"]
+        assert meta["type"] == demo.TOPICS[name] and meta["serialization_format"] == "cdr"
+        assert meta["type_description_hash"] == layout.installed_type_hash(meta["type"])
+        [offer] = meta["offered_qos_profiles"]  # a list in v9, not a YAML string
+        assert set(offer) == {"history", "depth", "reliability", "durability", "deadline",
+                              "lifespan", "liveliness", "liveliness_lease_duration",
+                              "avoid_ros_namespace_conventions"}
+    # The same information is inside the MCAP's rosbag2 metadata record.
+    from mcap.reader import make_reader
+
+    with open(recorded["mcap"], "rb") as stream:
+        [record] = list(make_reader(stream).iter_metadata())
+    assert yaml.safe_load(record.metadata["serialized_metadata"]) == info
+
+
+def test_info_prints_rosbag2s_layout(recorded):
+    result = subprocess.run(BAG + ["info", str(recorded["folder"])], env=_env(),
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0] == ""
+    labels = [line[:19] for line in lines[1:10]]
+    assert labels == ["Files:             ", "Bag size:          ", "Storage id:        ",
+                      "ROS Distro:        ", "Duration:          ", "Start:             ",
+                      "End:               ", "Messages:          ", "Topic information: "]
+    assert lines[1].endswith("demo_0.mcap") and lines[3].endswith("mcap")
+    assert lines[8] == f"Messages:          {sum(recorded['counts'].values())}"
+    for topic, count in recorded["counts"].items():
+        assert (f"Topic: {topic} | Type: {demo.TOPICS[topic]} | Count: {count} | "
+                f"Serialization Format: cdr") in result.stdout
+    assert lines[10].startswith(" " * 19 + "Topic: ")
+    assert "Service:           0" in lines
+
+
+# --- play --------------------------------------------------------------------------------
+
+def _play_into_listener(bag: Path, play_args: list[str], expected_count: int, env: dict) -> list[dict]:
+    with ProcessGroup(env) as group:
+        listener = group.start("listener", [sys.executable, DEMO, "listen", "--count",
+                                            str(expected_count), "--timeout", "40"],
+                               stdout=subprocess.PIPE, text=True)
+        _wait_for_line(listener.process, "ready")
+        player = group.start("player", BAG + ["play", str(bag), "--wait-for-subscribers", "20", "-d", "0.5",
+                                           *play_args],
+                             stderr=subprocess.PIPE, text=True)
+        out, _ = listener.process.communicate(timeout=60)
+        _, err = player.process.communicate(timeout=60)
+        assert player.process.returncode == 0, err
+    return [line for line in _read_json_lines(out) if "topic" in line]
+
+
+def test_play_reproduces_counts_stamps_values_and_timing(recorded, tmp_path):
+    played_topics = ["/joint_states", "/effort_controller/commands"]
+    count = sum(recorded["counts"][t] for t in played_topics)
+    heard = _play_into_listener(recorded["folder"], ["--topics", *played_topics, "--clock", "20"],
+                                count, _env())
+    by_topic: dict[str, list[dict]] = {}
+    for line in heard:
+        by_topic.setdefault(line["topic"], []).append(line)
+    for topic in played_topics:
+        values = [line["values"] for line in by_topic[topic]]
+        assert values == [demo.expected(topic, k) for k in range(recorded["counts"][topic])]
+    # Original timing: 100 /joint_states at 50 Hz span ~2 s (1.98 s recorded).
+    received = [line["received_ns"] for line in by_topic["/joint_states"]]
+    assert 1.5e9 < received[-1] - received[0] < 2.6e9
+    # --clock 20: the player's /clock carries playback (bag) time, non-decreasing.
+    clocks = [c["values"]["clock"] for c in by_topic.get("/clock", [])]
+    assert len(clocks) >= 20  # ~2 s at 20 Hz
+    clock_ns = [s * 1_000_000_000 + n for s, n in clocks]
+    assert clock_ns == sorted(clock_ns)
+    with open(recorded["folder"] / "metadata.yaml") as meta:
+        info = yaml.safe_load(meta)["rosbag2_bagfile_information"]
+    start = info["starting_time"]["nanoseconds_since_epoch"]
+    assert start <= clock_ns[0] and clock_ns[-1] <= start + info["duration"]["nanoseconds"] + 2e8
+
+
+def _write_rosbags_bag(folder: Path, topic: str, msgtype: str, messages: list, msgdef=None) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    if msgdef is not None:
+        from rosbags.typesys import get_types_from_msg
+
+        typestore.register(get_types_from_msg(msgdef, msgtype))
+    with Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection(topic, msgtype, typestore=typestore)
+        for k, message in enumerate(messages):
+            writer.write(connection, 1_700_000_000_000_000_000 + k * 20_000_000,
+                         typestore.serialize_cdr(message, msgtype))
+
+
+def test_play_a_bag_written_by_rosbags(tmp_path):
+    from rosbags.typesys import Stores, get_typestore
+
+    types = get_typestore(Stores.ROS2_JAZZY).types
+    JointState, Header, Time = (types["sensor_msgs/msg/JointState"], types["std_msgs/msg/Header"],
+                                types["builtin_interfaces/msg/Time"])
+    import numpy as np
+
+    count = 30
+    messages = []
+    for k in range(count):
+        v = demo.joint_state(k)
+        messages.append(JointState(
+            header=Header(stamp=Time(sec=v["stamp"][0], nanosec=v["stamp"][1]), frame_id=v["frame_id"]),
+            name=v["name"], position=np.array(v["position"]), velocity=np.array(v["velocity"]),
+            effort=np.array(v["effort"])))
+    folder = tmp_path / "from_rosbags"
+    _write_rosbags_bag(folder, "/joint_states", "sensor_msgs/msg/JointState", messages)
+    heard = _play_into_listener(folder, [], count, _env())
+    assert [line["values"] for line in heard] == [demo.joint_state(k) for k in range(count)]
+
+
+# --- crash safety --------------------------------------------------------------------------
+
+def test_sigkill_leaves_a_readable_bag_that_reindex_completes(tmp_path):
+    """-a also records topics that appear after the recorder started (the demo's)."""
+    from mcap.reader import NonSeekingReader, make_reader
+
+    folder = tmp_path / "killed"
+    mcap_path = folder / "killed_0.mcap"
+    with ProcessGroup(_env()) as group:
+        recorder = group.start("recorder", BAG + ["record", "-a", "-o", str(folder)],
+                               stderr=subprocess.DEVNULL)
+        _wait_for_file(mcap_path)
+        publisher = group.start("publisher", [sys.executable, DEMO, "publish", "--ticks", "600"],
+                                stdout=subprocess.PIPE, text=True)
+        _wait_for_line(publisher.process, "started")
+        time.sleep(2.0)
+        killed_at_ns = time.time_ns()
+        recorder.process.send_signal(signal.SIGKILL)
+        recorder.process.wait(timeout=10)
+        group.stop()
+        publisher.process.communicate(timeout=10)
+    assert not (folder / "metadata.yaml").exists()
+
+    # Readable as it is: a streaming MCAP reader yields the complete chunks, then hits the cut.
+    streamed = []
+    with open(mcap_path, "rb") as stream:
+        try:
+            for _, channel, message in NonSeekingReader(stream).iter_messages(log_time_order=False):
+                streamed.append((channel.topic, message.log_time))
+        except Exception:
+            pass
+    assert streamed, "no complete chunk on disk after 2 s of recording"
+
+    info = subprocess.run(BAG + ["info", str(folder)], env=_env(), capture_output=True, text=True, timeout=60)
+    assert info.returncode == 1 and "incomplete" in info.stderr and "reindex" in info.stderr
+    assert "Traceback" not in info.stderr
+
+    result = subprocess.run(BAG + ["reindex", str(folder)], env=_env(), capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert "recovered" in result.stdout
+
+    with open(mcap_path, "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.chunk_count >= 1
+        assert [m.name for m in reader.iter_metadata()] == ["rosbag2"]
+        assert all(c.message_index_offsets for c in summary.chunk_indexes)
+    with open(folder / "metadata.yaml") as meta:
+        info_yaml = yaml.safe_load(meta)["rosbag2_bagfile_information"]
+    assert info_yaml["version"] == 9 and info_yaml["relative_file_paths"] == ["killed_0.mcap"]
+
+    by_topic = _decoded_by_mcap_ros2(mcap_path)
+    assert {"/joint_states", "/effort_controller/commands", "/clock"} <= set(by_topic)
+    assert info_yaml["message_count"] == sum(len(m) for m in by_topic.values())
+    for topic in demo.TOPICS:  # a gap-free prefix of what was published, values intact
+        for k, (_, decoded) in enumerate(by_topic[topic]):
+            assert _values(topic, decoded) == demo.expected(topic, k)
+    # Loss bound: only the open chunk is lost, i.e. messages received in the last
+    # CHUNK_MAX_AGE_S + one housekeeping period before the kill (here far below 128 KiB).
+    last_clock_ns = by_topic["/clock"][-1][0].log_time
+    bound_ns = (CHUNK_MAX_AGE_S + HOUSEKEEPING_PERIOD_S + 0.2) * 1e9  # + 0.2 s scheduling slack
+    print(f"SIGKILL loss window: {(killed_at_ns - last_clock_ns) / 1e9:.3f} s")
+    assert killed_at_ns - last_clock_ns <= bound_ns
+
+
+def test_sigterm_finishes_the_bag(tmp_path):
+    folder = tmp_path / "terminated"
+    with ProcessGroup(_env()) as group:
+        recorder = group.start("recorder", BAG + ["record", "-o", str(folder), "/clock"],
+                               stderr=subprocess.PIPE, text=True)
+        _wait_for_file(folder / "terminated_0.mcap")
+        time.sleep(0.5)
+        recorder.process.send_signal(signal.SIGTERM)
+        _, err = recorder.process.communicate(timeout=20)
+    assert recorder.process.returncode == 0, err
+    assert (folder / "metadata.yaml").exists() and "Recording stopped" in err
+    info = subprocess.run(BAG + ["info", str(folder)], env=_env(), capture_output=True, text=True, timeout=60)
+    assert info.returncode == 0 and "Messages:          0" in info.stdout
+
+
+# --- bad input -----------------------------------------------------------------------------
+
+def _fails_cleanly(args: list[str], *fragments: str) -> str:
+    result = subprocess.run(BAG + args, env=_env(), capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0, result.stdout
+    assert "Traceback" not in result.stderr, result.stderr
+    for fragment in fragments:
+        assert fragment in result.stderr, result.stderr
+    return result.stderr
+
+
+def test_missing_folder_is_a_clear_error(tmp_path):
+    for verb in ("info", "play", "reindex"):
+        _fails_cleanly([verb, str(tmp_path / "nope")], "does not exist")
+
+
+def test_corrupt_and_truncated_bags_are_clear_errors(recorded, tmp_path):
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "corrupt_0.mcap").write_bytes(os.urandom(4096))
+    _fails_cleanly(["info", str(corrupt)], "not an MCAP file")
+    _fails_cleanly(["play", str(corrupt)], "not an MCAP file")
+    _fails_cleanly(["reindex", str(corrupt)], "not an MCAP file")
+
+    truncated = tmp_path / "truncated"
+    truncated.mkdir()
+    data = recorded["mcap"].read_bytes()
+    (truncated / "truncated_0.mcap").write_bytes(data[: len(data) // 2])
+    _fails_cleanly(["info", str(truncated)], "incomplete", "reindex")
+    _fails_cleanly(["play", str(truncated)], "incomplete")
+
+    bad_yaml = tmp_path / "bad_yaml"
+    bad_yaml.mkdir()
+    (bad_yaml / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
+    _fails_cleanly(["info", str(bad_yaml)], "metadata")
+
+
+def test_unknown_topic_for_play_is_a_clear_error(recorded):
+    _fails_cleanly(["play", str(recorded["folder"]), "--topics", "/nope"], "/nope", "not in bag")
+
+
+def test_bag_with_uninstalled_message_type_is_a_clear_error(tmp_path):
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+    msgdef = "float64 value\n"
+    typestore = get_typestore(Stores.EMPTY)
+    typestore.register(get_types_from_msg(msgdef, "fxtsmc_fake_msgs/msg/Thing"))
+    Thing = typestore.types["fxtsmc_fake_msgs/msg/Thing"]
+    folder = tmp_path / "fake"
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    with Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection("/thing", "fxtsmc_fake_msgs/msg/Thing", typestore=typestore)
+        writer.write(connection, 1, typestore.serialize_cdr(Thing(value=1.0), "fxtsmc_fake_msgs/msg/Thing"))
+    _fails_cleanly(["play", str(folder)], "fxtsmc_fake_msgs/msg/Thing", "not installed")
+    info = subprocess.run(BAG + ["info", str(folder)], env=_env(), capture_output=True, text=True, timeout=60)
+    assert info.returncode == 0 and "fxtsmc_fake_msgs/msg/Thing" in info.stdout  # info needs no types
+
+
+def test_record_refuses_an_existing_output_folder(tmp_path):
+    _fails_cleanly(["record", "-o", str(tmp_path), "/clock"], "already exists")
+    _fails_cleanly(["record", "-o", str(tmp_path / "x")], "--all")  # nothing selected
+
+
+# --- pure parts ----------------------------------------------------------------------------
+
+def test_schedule_follows_rate_and_start_offset():
+    messages = [BagMessage("/t", 10_000_000_000 + k * 100_000_000, 0, b"") for k in range(10)]
+    plan = list(scheduled(messages, first_ns=10_000_000_000, start_offset_s=0.25, rate=2.0))
+    assert [m.log_time_ns for _, m in plan] == [m.log_time_ns for m in messages[3:]]
+    assert [round(t, 9) for t, _ in plan] == [round((0.3 - 0.25 + 0.1 * i) / 2.0, 9) for i in range(7)]
+
+
+def test_qos_adaptation_follows_rosbag2():
+    reliable = layout.normalized_qos({"reliability": "reliable", "durability": "transient_local"})
+    best_effort = layout.normalized_qos({"reliability": "best_effort", "durability": "volatile"})
+    assert layout.subscription_qos_for_offers([reliable])["durability"] == "transient_local"
+    mixed = layout.subscription_qos_for_offers([reliable, best_effort])
+    assert (mixed["reliability"], mixed["durability"]) == ("best_effort", "volatile")
+    assert layout.publisher_qos_for_recording([reliable])["durability"] == "transient_local"
+    assert layout.publisher_qos_for_recording([reliable, best_effort])["reliability"] == "reliable"
+    # v8 bags store policies as rmw enum integers; Foxy-era infinities become RMW's.
+    old = layout.normalized_qos({"history": 1, "reliability": 2, "durability": 1, "liveliness": 1,
+                                 "deadline": {"sec": 2147483647, "nsec": 4294967295}})
+    assert (old["history"], old["reliability"], old["durability"]) == ("keep_last", "best_effort",
+                                                                       "transient_local")
+    assert old["deadline"] == layout.DURATION_INFINITE
+    assert layout.parse_qos_profiles(layout.dump_qos_profiles([reliable])) == [reliable]
+
+
+def test_message_definition_appends_each_dependency_once():
+    texts = {"a/msg/Outer": "a/Inner first\nInner second\nb/Leaf leaf\n",
+             "a/msg/Inner": "b/Leaf leaf\nint32 x\n", "b/msg/Leaf": "float64 y  # comment Word w\n"}
+    text = layout.full_message_definition("a/msg/Outer", lambda p, n, t: texts[f"{p}/{n}/{t}"])
+    sep = "=" * 80
+    assert text == (texts["a/msg/Outer"] + f"\n{sep}\nMSG: a/Inner\n" + texts["a/msg/Inner"]
+                    + f"\n{sep}\nMSG: b/Leaf\n" + texts["b/msg/Leaf"])
+
+
+def test_info_number_formats():
+    assert file_size_text(512) == "512 B" and file_size_text(30_003) == "29.3 KiB"
+    assert seconds_text(1_989_658_649) == "1.989"
