@@ -19,12 +19,22 @@ def test_thinned_points_stay_bounded_and_zoom_windows_stay_complete():
     series = PlotSeries(max_points=1000)
     _stream(series, duration_s=60.0, rate_hz=1000.0)  # 60 000 samples
     thin, zoom = series.arrays("thin"), series.arrays("zoom")
-    assert thin["t"].size <= 2 * 1000
-    assert thin["t"][0] == 0.0 and thin["t"][-1] > 59.0  # still spans the whole run
-    assert np.all(np.diff(thin["t"]) > 0)
+    t_thin, q_thin = thin["q"]
+    assert t_thin.size <= 2 * 1000 and q_thin.shape == (t_thin.size, 3)
+    assert t_thin[0] == 0.0 and t_thin[-1] > 59.0  # still spans the whole run
+    assert np.all(np.diff(t_thin) > 0)
     # Every sample in [0, 0.1] and [9.5, 9.6] s is kept: 101 + 101 at 1 kHz.
-    assert zoom["t"].size == 202
-    assert zoom["q"].shape == (202, 3) and thin["k"].shape[1] == 1
+    assert zoom["q"][0].size == 202 and zoom["q"][1].shape == (202, 3)
+    assert thin["k"][1].shape[1] == 1
+
+
+def test_signals_from_different_topics_keep_their_own_times():
+    series = PlotSeries()
+    series.add([0.0, 0.001, 0.002], e=np.zeros((3, 2)))
+    series.add([0.001], q=np.ones((1, 2)))  # another topic, one sample missing
+    thin = series.arrays()
+    assert thin["e"][0].size == 3 and thin["q"][0].tolist() == [0.001]
+    assert "s" not in thin
 
 
 def test_figures_are_written(tmp_path):

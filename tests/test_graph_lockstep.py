@@ -32,6 +32,7 @@ from fxtsmc_sim.scenarios import get_scenario
 RATE_HZ = 1000.0  # control = physics, as the brief asks
 DURATION_S = 0.3  # 300 control steps: short on 2 cores, long enough to leave the initial error
 TIMEOUT_S = 60.0  # wall, for a whole run; a healthy one takes a few seconds
+SETTLE_S = 1.0  # wall, after both ends of a subscription see each other in the graph
 JOINTS = ("joint1", "joint2", "joint3")
 PAPER_YAML = Path(__file__).resolve().parents[1] / "config" / "paper.yaml"
 
@@ -100,13 +101,16 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path)
         processes.append(start("fxtsmc_sim.plant_node", ros_env, tmp_path,
                                "-p", "scenario:=paper68", "-p", f"physics_rate_hz:={rate}",
                                "-p", f"control_rate_hz:={rate}", "-p", f"duration_s:={DURATION_S}",
-                               "-p", "min_subscribers:=2"))  # the controller and this probe
-        # The plant starts when this probe subscribes to /joint_states: only once it hears the
-        # controller's diagnostics, so it misses none of them either.
-        assert spin_until(executor, diagnostics_sub.get_publisher_count, 20.0)
-        node.create_subscription(JointState, fx.TOPIC_JOINT_STATES,
-                                 lambda m: states.setdefault(fx.ns_from_stamp(m.header.stamp), m),
-                                 fx.STREAM_QOS)
+                               "-p", "autostart:=false"))
+        states_sub = node.create_subscription(JointState, fx.TOPIC_JOINT_STATES,
+                                              lambda m: states.setdefault(fx.ns_from_stamp(m.header.stamp), m),
+                                              fx.STREAM_QOS)
+        # Start the plant once this probe hears the controller and the plant, plus a settling
+        # time for the publishers' side of discovery, so it misses no message from t = 0.
+        assert spin_until(executor, lambda: diagnostics_sub.get_publisher_count() and
+                          states_sub.get_publisher_count(), 20.0)
+        spin_until(executor, lambda: False, SETTLE_S)
+        call(executor, node.create_client(Trigger, "/fxtsmc_plant/start"), Trigger.Request())
         final_ns = fx.time_to_ns(DURATION_S)
         assert spin_until(executor, lambda: final_ns in states, TIMEOUT_S), (
             f"the run did not reach {DURATION_S} s; got {len(states)} states")

@@ -15,9 +15,10 @@ import sys
 import time
 from pathlib import Path
 
-FAILED_NODE_EXIT = 3  # a node died or the run stalled
+FAILED_NODE_EXIT = 3  # a node died, the recorder failed, or the run stalled
 INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
 STALL_TIMEOUT_S = 60.0  # wall seconds without a new diagnostics message
+SETTLE_S = 1.0  # wall: seeing a publisher in the graph precedes its side of the match
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,6 +60,20 @@ def node_commands(plan: BringupPlan, params_file: Path) -> list[tuple[str, list[
     ]
 
 
+RECORDED_TOPICS = (  # every topic of the graph
+    "/joint_states", "/reference", "/effort_controller/commands", "/fxtsmc_controller/diagnostics",
+    "/perturbation", "/clock", "/parameter_events",
+)
+RECORDER_NODE = "rosbag2_recorder"
+RECORDER_DRAIN_S = 1.0  # after the nodes stop, time for the recorder to take what is in flight
+PARAMETER_NODES = ("/fxtsmc_controller", "/fxtsmc_plant", "/fxtsmc_trajectory")
+
+
+def recorder_command(bag_dir: Path) -> list[str]:
+    return [sys.executable, "-m", "fxtsmc_tools.bag", "record", "-s", "mcap", "-o", str(bag_dir),
+            *RECORDED_TOPICS]
+
+
 def paper_params_file() -> Path:
     from ament_index_python.packages import get_package_share_directory
 
@@ -84,10 +99,43 @@ class _Progress:
         print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
 
 
+def _parameters_in_force(node, names: tuple[str, ...], timeout_s: float = 5.0) -> dict:
+    """{node: {ros__parameters: {...}}} of the named nodes, as `ros2 param dump` writes them."""
+    import rclpy
+    from rcl_interfaces.srv import GetParameters, ListParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    def call(client, request):
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise RuntimeError(f"service {client.srv_name} did not answer")
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
+        if future.result() is None:
+            raise RuntimeError(f"service {client.srv_name} did not answer")
+        return future.result()
+
+    dump = {}
+    for name in names:
+        listed = call(node.create_client(ListParameters, f"{name}/list_parameters"), ListParameters.Request())
+        keys = sorted(listed.result.names)
+        values = call(node.create_client(GetParameters, f"{name}/get_parameters"),
+                      GetParameters.Request(names=keys)).values
+        as_python = (parameter_value_to_python(value) for value in values)
+        dump[name.lstrip("/")] = {"ros__parameters": {
+            key: v if isinstance(v, (bool, int, float, str)) else list(v) for key, v in zip(keys, as_python)}}
+    return dump
+
+
+def _recorder_hears_everything(node) -> bool:
+    return all(any(info.node_name == RECORDER_NODE for info in node.get_subscriptions_info_by_topic(topic))
+               for topic in RECORDED_TOPICS)
+
+
 def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tuple[int, dict]:
     """Run the graph for `plan`; (exit code, result dict with the metrics and run facts)."""
     import rclpy
     from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
 
@@ -99,7 +147,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID") if k in env})
     accumulator = MetricsAccumulator(3)
-    state = {"steps": 0, "t": 0.0, "last_at": time.monotonic(), "counters": {}}
+    state = {"steps": 0, "t": 0.0, "clock_ns": -1, "last_at": time.monotonic(), "counters": {}}
+    horizon_ns = fx.time_to_ns(plan.duration_s - 0.5 / plan.physics_rate_hz)
 
     def on_diagnostics(msg: Float64MultiArray) -> None:
         blocks = fx.decode_blocks(msg)
@@ -112,22 +161,35 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     rclpy.init()
     node = Node("fxtsmc_bringup")
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS)
+    node.create_subscription(Clock, fx.TOPIC_CLOCK, lambda msg: state.update(clock_ns=fx.ns_from_stamp(msg.clock)),
+                             fx.STREAM_QOS)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     progress = _Progress(plan)
     exit_code, failure = 0, None
     started_at = time.monotonic()
     group = ProcessGroup(env)
+    parameters = None
     try:
+        if plan.bag_dir is not None:
+            group.start("recorder", recorder_command(plan.bag_dir))
         for name, argv in node_commands(plan, paper_params_file()):
             group.start(name, argv)
-        # Start the clock only once the plant serves ~/start and we hear the controller.
-        while not (start_client.service_is_ready() and node.count_publishers(fx.TOPIC_DIAGNOSTICS)):
+        # Start the clock only once the plant serves ~/start, we hear the controller, and the
+        # recorder subscribes to every topic (so the bag misses nothing from t = 0).
+        while not (start_client.service_is_ready() and node.count_publishers(fx.TOPIC_DIAGNOSTICS)
+                   and (plan.bag_dir is None or _recorder_hears_everything(node))):
             rclpy.spin_once(node, timeout_sec=0.05)
             if group.exited() or time.monotonic() - started_at > STALL_TIMEOUT_S:
-                raise RuntimeError("the nodes did not come up")
+                raise RuntimeError("the nodes did not come up: " + (
+                    ", ".join(f"{c.name} exited with {c.returncode}" for c in group.exited()) or "timed out"))
+        parameters = _parameters_in_force(node, PARAMETER_NODES)
+        settle_until = time.monotonic() + SETTLE_S
+        while time.monotonic() < settle_until:
+            rclpy.spin_once(node, timeout_sec=0.05)
         start_client.call_async(Trigger.Request())
         state["last_at"] = time.monotonic()
-        while state["steps"] < plan.expected_steps:
+        # Done when every step is answered and the plant has published its state at the horizon.
+        while state["steps"] < plan.expected_steps or state["clock_ns"] < horizon_ns:
             rclpy.spin_once(node, timeout_sec=0.05)
             progress.show(state["t"], state["steps"])
             dead = group.exited()
@@ -142,13 +204,24 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         exit_code, failure = FAILED_NODE_EXIT, str(error)
     finally:
         wall = time.monotonic() - started_at
-        codes = group.stop()
+        codes = group.stop([name for name, _ in node_commands(plan, Path())])
+        if plan.bag_dir is not None:
+            time.sleep(RECORDER_DRAIN_S)
+            codes.update(group.stop(["recorder"]))
         node.destroy_node()
         rclpy.try_shutdown()
+    if plan.bag_dir is not None:
+        if codes.get("recorder") != 0 and not failure:
+            exit_code, failure = FAILED_NODE_EXIT, f"the recorder exited with {codes.get('recorder')}"
+        if parameters is not None and plan.bag_dir.is_dir():
+            import yaml
+
+            (plan.bag_dir / "parameters.yaml").write_text(yaml.safe_dump(parameters, sort_keys=False))
     result = {
         "scenario": plan.scenario, "mode": plan.mode,
         "control_rate_hz": plan.control_rate_hz, "physics_rate_hz": plan.physics_rate_hz,
         "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes,
+        "bag": None if plan.bag_dir is None else str(plan.bag_dir),
         **state["counters"], "wall_time_s": wall,
         "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / wall,
     }

@@ -2,6 +2,8 @@
 
     fxtsmc simulate --scenario paper68 --control-rate HZ --physics-rate HZ [--duration S] [--json]
     fxtsmc bringup --scenario paper68 [--mode lockstep|free] [--duration S] [--json]
+    fxtsmc report BAG [--json] [--plots DIR]
+    fxtsmc theory [--gains FILE] [--json]
     fxtsmc robot [--samples N] [--seed S] [--json]
 """
 
@@ -12,6 +14,7 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 
 def positive_number(text: str) -> float:
@@ -71,7 +74,7 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from fxtsmc_sim.closed_loop import physics_steps_per_control_step
     from fxtsmc_sim.scenarios import get_scenario
 
-    from fxtsmc_tools.bringup import BringupPlan, run_bringup
+    from fxtsmc_tools.bringup import BringupPlan, default_bag_dir, run_bringup
     from fxtsmc_tools.tables import metrics_table
 
     scenario = get_scenario(args.scenario)
@@ -82,9 +85,24 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     duration = scenario.duration_s if args.duration is None else args.duration
     if duration < 9.6:
         parser.error(f"--duration must be at least 9.6 s to cover the metric windows, got {duration:g}")
+    bag_dir = None if args.no_record else (args.output or default_bag_dir(scenario.name))
+    if bag_dir is not None and bag_dir.exists():
+        parser.error(f"--output {bag_dir} exists already; rosbag2 does not overwrite a bag")
     plan = BringupPlan(scenario=scenario.name, mode=args.mode, duration_s=duration,
-                       control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate, bag_dir=None)
+                       control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate, bag_dir=bag_dir)
     code, result = run_bringup(plan)
+    if code == 0 and bag_dir is not None and args.plots is not None:
+        from fxtsmc_tools.report import ReportError, analyse_bag
+
+        try:
+            report = analyse_bag(str(bag_dir), args.plots)
+        except ReportError as error:
+            print(f"fxtsmc bringup: the report of {bag_dir} failed: {error}", file=sys.stderr)
+            return 1
+        result["figures"] = report["figures"]
+        keys = ("rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm", "peak_torque_steady_nm",
+                "settling_time_s")
+        result["report_matches_live"] = all(report[k] == result[k] for k in keys)
     if code != 0:
         print(f"fxtsmc bringup: {result.get('error', 'failed')}; every process it started is stopped",
               file=sys.stderr)
@@ -98,7 +116,21 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
              f"{args.control_rate:g} Hz, physics {args.physics_rate:g} Hz, {duration:g} s, through the ROS graph")
     print(metrics_table(result, title=title, paper_columns=scenario.name == "paper68"))
     print(f"wall time {result['wall_time_s']:.2f} s, {result['steps_per_s']:.0f} physics steps/s")
+    if bag_dir is not None:
+        print(f"recorded: {bag_dir}  (fxtsmc report {bag_dir}; ros2 bag info {bag_dir})")
+    if "figures" in result:
+        agreement = "equals" if result["report_matches_live"] else "DIFFERS FROM"
+        print(f"the report read back from the bag {agreement} the live metrics; figures:")
+        for figure in result["figures"]:
+            print(f"  {figure}")
     return 0
+
+
+def _delegate(module: str, argv: list[str]) -> int:
+    """Commands with parsers of their own (`fxtsmc report`, `fxtsmc theory`)."""
+    import importlib
+
+    return importlib.import_module(module).main(argv)
 
 
 def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
@@ -150,7 +182,21 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_arguments(bringup, SCENARIOS)
     bringup.add_argument("--mode", choices=("lockstep", "free"), default="lockstep",
                          help="plant stepping: lockstep (default, deterministic) or free-running")
+    bringup.add_argument("--no-record", action="store_true", help="do not record a bag")
+    bringup.add_argument("--output", "-o", type=Path, metavar="DIR",
+                         help="bag folder (default bags/<scenario>-<UTC timestamp>)")
+    bringup.add_argument("--plots", type=Path, metavar="DIR",
+                         help="after the run, report on the bag and write Figures 1-8 into DIR")
     bringup.set_defaults(handler=_bringup, parser=bringup)
+    report = commands.add_parser("report", help="Tables 1-2, peak torques, settling time and figures of a bag",
+                                 add_help=False)
+    report.add_argument("rest", nargs=argparse.REMAINDER)
+    report.set_defaults(handler=lambda args, parser: _delegate("fxtsmc_tools.report", args.rest), parser=report)
+    theory = commands.add_parser("theory", help="the paper's bounds (16)-(22) for our arm and gains, with "
+                                 "equation numbers", add_help=False)
+    theory.add_argument("rest", nargs=argparse.REMAINDER)
+    theory.set_defaults(handler=lambda args, parser: _delegate("fxtsmc_tools.theory_report", args.rest),
+                        parser=theory)
     robot = commands.add_parser("robot", help="our 3-DOF arm: parameters and sampled model bounds")
     robot.add_argument("--samples", type=int, default=200_000, help="sampled states (default 200000)")
     robot.add_argument("--seed", type=int, default=0)

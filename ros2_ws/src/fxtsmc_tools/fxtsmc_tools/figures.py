@@ -20,35 +20,51 @@ PAPER_ZOOM_SCALE = 1e-3  # the right-hand columns of Figures 2, 3, 6: [−1e-3, 
 
 
 class PlotSeries:
-    """Samples to plot: `add(t, **signals)` with t (m,) and each signal (m, n) (k: (m,))."""
+    """Samples to plot: `add(t, **signals)` with t (m,) and each signal (m, n) (k: (m,)).
+    Each signal keeps its own times, so signals from different topics need not line up."""
 
     def __init__(self, max_points: int = 4000) -> None:
         self.max_points = max_points
-        self._stride = 1  # keep every stride-th sample outside the zoom windows
-        self._seen = 0
-        self._thin: dict[str, list] = {name: [] for name in ("t", *SIGNALS)}
-        self._zoom: dict[str, list] = {name: [] for name in ("t", *SIGNALS)}
+        self._signals = {name: _Thinned(max_points) for name in SIGNALS}
 
     def add(self, t, **signals) -> None:
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        index = self._seen + np.arange(t.size)
-        self._seen += t.size
+        for name, values in signals.items():
+            if values is not None:
+                self._signals[name].add(t, np.asarray(values, dtype=float).reshape(t.size, -1))
+
+    def arrays(self, which: str = "thin") -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """{signal: (t, values)} of the signals that have samples."""
+        return {name: series.arrays(which) for name, series in self._signals.items() if series.count}
+
+
+class _Thinned:
+    """One signal: every sample inside the zoom windows, every stride-th one everywhere."""
+
+    def __init__(self, max_points: int) -> None:
+        self.max_points, self.stride, self.count = max_points, 1, 0
+        self._parts = {"thin": ([], []), "zoom": ([], [])}
+
+    def add(self, t: np.ndarray, values: np.ndarray) -> None:
+        index = self.count + np.arange(t.size)
+        self.count += t.size
         in_zoom = np.zeros(t.size, dtype=bool)
         for lo, hi in ZOOM_WINDOWS_S:
             in_zoom |= (t >= lo - 1e-9) & (t <= hi + 1e-9)
-        for store, keep in ((self._zoom, in_zoom), (self._thin, index % self._stride == 0)):
+        for which, keep in (("zoom", in_zoom), ("thin", index % self.stride == 0)):
             if keep.any():
-                store["t"].append(t[keep])
-                for name in SIGNALS:
-                    if name in signals and signals[name] is not None:
-                        store[name].append(np.asarray(signals[name], dtype=float).reshape(t.size, -1)[keep])
-        if sum(len(x) for x in self._thin["t"]) > 2 * self.max_points:
-            self._thin = {name: [np.concatenate(parts)[::2]] if parts else [] for name, parts in self._thin.items()}
-            self._stride *= 2
+                self._parts[which][0].append(t[keep])
+                self._parts[which][1].append(values[keep])
+        times, rows = self._parts["thin"]
+        if sum(x.size for x in times) > 2 * self.max_points:
+            self._parts["thin"] = ([np.concatenate(times)[::2]], [np.concatenate(rows)[::2]])
+            self.stride *= 2
 
-    def arrays(self, which: str = "thin") -> dict[str, np.ndarray]:
-        store = self._thin if which == "thin" else self._zoom
-        return {name: np.concatenate(parts) for name, parts in store.items() if parts}
+    def arrays(self, which: str) -> tuple[np.ndarray, np.ndarray]:
+        times, rows = self._parts[which]
+        if not times:
+            return np.empty(0), np.empty((0, 1))
+        return np.concatenate(times), np.concatenate(rows)
 
 
 def write_figures(series: PlotSeries, directory: Path, *, title: str = "") -> list[Path]:
@@ -60,9 +76,9 @@ def write_figures(series: PlotSeries, directory: Path, *, title: str = "") -> li
 
     directory.mkdir(parents=True, exist_ok=True)
     thin, zoom = series.arrays("thin"), series.arrays("zoom")
-    if "t" not in thin:
+    if not thin:
         raise ValueError("no samples to plot")
-    n = thin["q"].shape[1] if "q" in thin else thin["e"].shape[1]
+    n = max(values.shape[1] for name, (_, values) in thin.items() if name != "k")
     written = []
 
     def save(fig, name: str) -> None:
@@ -80,20 +96,22 @@ def write_figures(series: PlotSeries, directory: Path, *, title: str = "") -> li
         columns = 2 if zoom_window is not None else 1
         fig, axes = plt.subplots(n, columns, figsize=(5.5 * columns, 1.9 * n + 0.6), squeeze=False)
         fig.suptitle(figure_title)
+        t_thin, thin_values = thin[signal]
         for i in range(n):
             ax = axes[i, 0]
-            ax.plot(thin["t"], thin[signal][:, i], lw=0.8, label=signal)
+            ax.plot(t_thin, thin_values[:, i], lw=0.8, label=signal)
             if overlay and overlay in thin:
-                ax.plot(thin["t"], thin[overlay][:, i], lw=0.8, ls=":", label=overlay)
+                ax.plot(thin[overlay][0], thin[overlay][1][:, i], lw=0.8, ls=":", label=overlay)
                 ax.legend(loc="upper right", fontsize=7)
             ax.set_ylabel(f"joint {i + 1} [{unit}]")
             ax.grid(alpha=0.3)
             if zoom_window is not None and signal in zoom:
-                inside = (zoom["t"] >= zoom_window[0] - 1e-9) & (zoom["t"] <= zoom_window[1] + 1e-9)
+                t_zoom, zoom_values = zoom[signal]
+                inside = (t_zoom >= zoom_window[0] - 1e-9) & (t_zoom <= zoom_window[1] + 1e-9)
                 zx = axes[i, 1]
-                zx.plot(zoom["t"][inside], zoom[signal][inside, i], lw=0.8)
+                zx.plot(t_zoom[inside], zoom_values[inside, i], lw=0.8)
                 zx.set_xlim(*zoom_window)
-                values = zoom[signal][inside, i]
+                values = zoom_values[inside, i]
                 if zoom_scale and values.size and np.max(np.abs(values)) <= zoom_scale:
                     zx.set_ylim(-zoom_scale, zoom_scale)  # the paper's scale, where the data fits
                 zx.grid(alpha=0.3)
@@ -110,11 +128,12 @@ def write_figures(series: PlotSeries, directory: Path, *, title: str = "") -> li
     if "tau" in zoom:  # Figure 5 shows only the two windows
         fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.6), squeeze=False)
         fig.suptitle("Fig. 5: input torques τ")
+        t_zoom, tau = zoom["tau"]
         for i in range(n):
             for column, window in enumerate(ZOOM_WINDOWS_S):
-                inside = (zoom["t"] >= window[0] - 1e-9) & (zoom["t"] <= window[1] + 1e-9)
+                inside = (t_zoom >= window[0] - 1e-9) & (t_zoom <= window[1] + 1e-9)
                 ax = axes[i, column]
-                ax.plot(zoom["t"][inside], zoom["tau"][inside, i], lw=0.8)
+                ax.plot(t_zoom[inside], tau[inside, i], lw=0.8)
                 ax.set_xlim(*window)
                 ax.grid(alpha=0.3)
             axes[i, 0].set_ylabel(f"joint {i + 1} [N·m]")
@@ -126,7 +145,7 @@ def write_figures(series: PlotSeries, directory: Path, *, title: str = "") -> li
     if "k" in thin:
         fig, ax = plt.subplots(figsize=(6, 3))
         fig.suptitle("Fig. 8: time-varying gain k(t)")
-        ax.plot(thin["t"], thin["k"][:, 0], lw=0.8)
+        ax.plot(thin["k"][0], thin["k"][1][:, 0], lw=0.8)
         ax.set_xlabel("t [s]")
         ax.set_ylabel("k(t) [N·m]")
         ax.set_yscale("log")

@@ -1,0 +1,115 @@
+"""`fxtsmc report BAG [--json] [--plots DIR]`: Tables 1-2, peak torques, settling time and
+Figures 1-8 of a recorded run, from the bag alone (no re-simulation), streaming (memory flat).
+
+The metrics come from the controller's diagnostics (t, e, ė, τ of every answered state), fed
+to the same accumulator as the live bring-up, in the same order, so the numbers are the live
+run's. /joint_states, /reference and /perturbation add q, q_d and τ_p to the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fxtsmc_msgs_py import interface as fx
+
+RUN_TOPICS = (fx.TOPIC_DIAGNOSTICS, fx.TOPIC_JOINT_STATES, fx.TOPIC_REFERENCE, fx.TOPIC_PERTURBATION)
+
+
+class ReportError(RuntimeError):
+    """A bag that cannot be reported on; the message says why."""
+
+
+def analyse_bag(path: str, plots: Path | None = None) -> dict:
+    """Metrics (and figures, if `plots`) of the run recorded in the bag at `path`."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import JointTrajectory
+
+    from fxtsmc_sim.metrics import MetricsAccumulator
+    from fxtsmc_tools.bag.storage import BagError, open_bag
+    from fxtsmc_tools.figures import PlotSeries, write_figures
+
+    start = time.perf_counter()
+    try:
+        bag = open_bag(path)
+    except BagError as error:
+        raise ReportError(str(error)) from None
+    counts = bag.counts
+    if not counts.get(fx.TOPIC_DIAGNOSTICS):
+        raise ReportError(f"bag '{path}' has no messages on {fx.TOPIC_DIAGNOSTICS}, which the report needs; "
+                          f"it has: {', '.join(sorted(counts)) or 'no topics'}")
+    accumulator, series = None, PlotSeries()
+    first_log_ns = last_log_ns = None
+    try:
+        for message in bag.messages(RUN_TOPICS):
+            if message.topic == fx.TOPIC_DIAGNOSTICS:
+                blocks = fx.decode_blocks(deserialize_message(message.data, Float64MultiArray))
+                if accumulator is None:
+                    accumulator = MetricsAccumulator(blocks["e"].size)
+                accumulator.add(blocks["t"], blocks["e"], blocks["e_dot"], blocks["tau"])
+                series.add(blocks["t"], e=blocks["e"], e_dot=blocks["e_dot"], s=blocks["s"], tau=blocks["tau"],
+                           k=blocks["k"])
+                first_log_ns = message.log_time_ns if first_log_ns is None else first_log_ns
+                last_log_ns = message.log_time_ns
+            elif message.topic == fx.TOPIC_JOINT_STATES:
+                msg = deserialize_message(message.data, JointState)
+                series.add(fx.ns_from_stamp(msg.header.stamp) / 1e9, q=np.array(msg.position))
+            elif message.topic == fx.TOPIC_REFERENCE:
+                msg = deserialize_message(message.data, JointTrajectory)
+                if msg.points:
+                    series.add(fx.ns_from_stamp(msg.header.stamp) / 1e9, q_d=np.array(msg.points[0].positions))
+            else:
+                blocks = fx.decode_blocks(deserialize_message(message.data, Float64MultiArray))
+                series.add(blocks["t"], tau_p=blocks["tau_p"])
+    except (BagError, ValueError, KeyError) as error:
+        raise ReportError(f"bag '{path}': {error}") from None
+    try:
+        metrics = accumulator.result().as_dict()
+    except ValueError as error:
+        raise ReportError(f"bag '{path}': {error}") from None
+    span_s = (last_log_ns - first_log_ns) / 1e9
+    result = {
+        "bag": str(path),
+        **metrics,
+        # The run's own wall time and pace, read from the receive times of the diagnostics.
+        "wall_time_s": span_s,
+        "steps_per_s": (counts[fx.TOPIC_DIAGNOSTICS] - 1) / span_s if span_s > 0 else None,
+        "message_counts": counts,
+        "report_time_s": time.perf_counter() - start,
+    }
+    if plots is not None:
+        result["figures"] = [str(p) for p in write_figures(series, plots, title=Path(path).name)]
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="fxtsmc report", description=__doc__.strip().splitlines()[0])
+    parser.add_argument("bag", help="bag folder (rosbag2 layout, MCAP) recorded from the graph")
+    parser.add_argument("--json", action="store_true", help="print one JSON object (the keys of fxtsmc simulate)")
+    parser.add_argument("--plots", type=Path, metavar="DIR", help="write Figures 1-8 as PNG files into DIR")
+    args = parser.parse_args(argv)
+    try:
+        result = analyse_bag(args.bag, args.plots)
+    except ReportError as error:
+        print(f"fxtsmc report: error: {error}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    from fxtsmc_tools.tables import metrics_table
+
+    print(metrics_table(result, title=f"fxtsmc report: {args.bag}", paper_columns="paper68" in str(args.bag)))
+    for figure in result.get("figures", []):
+        print(f"figure: {figure}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
