@@ -11,8 +11,9 @@ ENV := source ./env.sh &&
 
 .PHONY: demo test bench venv clean
 
+# The paper scenario through the ROS graph (lockstep), recorded to bags/, reported from the bag.
 demo: $(VENV)/.packages
-	$(ENV) fxtsmc simulate --scenario paper68 --control-rate 10000 --physics-rate 10000
+	$(ENV) fxtsmc bringup --scenario paper68 --control-rate 1000 --physics-rate 10000 --plots
 
 test: $(VENV)/.packages
 	$(ENV) python -m pytest

@@ -1,15 +1,20 @@
-"""`make bench`: throughput of the in-process closed loop against bare PyBullet stepping of the
-same robot, measured side by side in one run (interleaved rounds, median), as ratios.
+"""`make bench`: throughputs measured side by side in one run, each as a ratio to its floor.
 
-Floors: (a) `stepSimulation` alone; (b) the least a torque loop must do per step:
-set the torques, step, read the joint states. Writes bench.json beside the printout.
+1. The in-process closed loop against bare PyBullet stepping of the same robot (interleaved
+   rounds, median). Floors: (a) `stepSimulation` alone; (b) the least a torque loop must do
+   per step: set the torques, step, read the joint states.
+2. The lockstep ROS graph (plant, trajectory, controller processes; one state and one command
+   per step) against a bare DDS ping-pong between two processes (one round trip per step).
+Writes bench.json beside the printout.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import platform
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -49,6 +54,35 @@ def _closed_loop_steps_per_s(n_steps: int) -> float:
     return n_steps / (time.perf_counter() - start)
 
 
+GRAPH_DURATION_S = 3.0  # lockstep at RATE_HZ: 3000 exchanges
+PINGPONG_COUNT = 3000
+
+
+def _pingpong_round_trips_per_s(env: dict) -> float:
+    from fxtsmc_tools.processes import ProcessGroup
+
+    module = [sys.executable, "-m", "fxtsmc_tools.dds_pingpong"]
+    with ProcessGroup(env) as group:
+        group.start("pong", [*module, "pong"])
+        ping = subprocess.run([*module, "ping", "--count", str(PINGPONG_COUNT)], env=env, capture_output=True,
+                              text=True, timeout=300)
+    if ping.returncode != 0:
+        raise RuntimeError(f"ping-pong failed: {ping.stderr.strip()}")
+    return json.loads(ping.stdout)["round_trips_per_s"]
+
+
+def _lockstep_graph_steps_per_s() -> float:
+    from fxtsmc_tools.bringup import BringupPlan, run_bringup
+
+    plan = BringupPlan(scenario="paper68", mode="lockstep", duration_s=GRAPH_DURATION_S,
+                       control_rate_hz=RATE_HZ, physics_rate_hz=RATE_HZ, bag_dir=None)
+    code, result = run_bringup(plan)
+    if code != 0:
+        raise RuntimeError(f"bring-up failed: {result.get('error')}")
+    # From the plant's start to the last answered state (start-up and discovery excluded).
+    return result["steps"] / result["run_wall_time_s"]
+
+
 def main() -> int:
     n_steps = int(DURATION_S * RATE_HZ)
     samples = {"closed_loop": [], "bare_step": [], "bare_step_io": []}
@@ -76,6 +110,19 @@ def main() -> int:
     print(f"  bare PyBullet: torque + step + read {median['bare_step_io']:10.0f} steps/s   "
           f"ratio {result['ratios']['closed_loop_vs_bare_step_io']:.3f}")
     print(f"  time per step spent outside PyBullet: {result['law_us_per_step_estimate']:.1f} µs")
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+    os.environ.update(env)
+    pingpong = _pingpong_round_trips_per_s(env)
+    graph = _lockstep_graph_steps_per_s()
+    result["steps_per_s"].update(lockstep_graph=graph, dds_pingpong_round_trips=pingpong)
+    result["ratios"]["lockstep_graph_vs_dds_pingpong"] = graph / pingpong
+    print(f"lockstep ROS graph (3 processes, paper68, {RATE_HZ:g} Hz, {GRAPH_DURATION_S:g} s after start-up) "
+          f"vs bare DDS ping-pong (2 processes, {PINGPONG_COUNT} round trips)")
+    print(f"  lockstep graph                      {graph:10.0f} steps/s")
+    print(f"  DDS ping-pong                       {pingpong:10.0f} round trips/s   "
+          f"ratio {result['ratios']['lockstep_graph_vs_dds_pingpong']:.3f}")
     Path("bench.json").write_text(json.dumps(result, indent=2) + "\n")
     print("wrote bench.json")
     return 0

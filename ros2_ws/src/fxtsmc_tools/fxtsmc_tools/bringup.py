@@ -166,7 +166,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     progress = _Progress(plan)
     exit_code, failure = 0, None
-    started_at = time.monotonic()
+    started_at = running_since = time.monotonic()
     group = ProcessGroup(env)
     parameters = None
     try:
@@ -187,7 +187,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         while time.monotonic() < settle_until:
             rclpy.spin_once(node, timeout_sec=0.05)
         start_client.call_async(Trigger.Request())
-        state["last_at"] = time.monotonic()
+        state["last_at"] = running_since = time.monotonic()
         # Done when every step is answered and the plant has published its state at the horizon.
         while state["steps"] < plan.expected_steps or state["clock_ns"] < horizon_ns:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -203,7 +203,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     except RuntimeError as error:
         exit_code, failure = FAILED_NODE_EXIT, str(error)
     finally:
-        wall = time.monotonic() - started_at
+        wall, running = time.monotonic() - started_at, time.monotonic() - running_since
         codes = group.stop([name for name, _ in node_commands(plan, Path())])
         if plan.bag_dir is not None:
             time.sleep(RECORDER_DRAIN_S)
@@ -222,11 +222,14 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         "control_rate_hz": plan.control_rate_hz, "physics_rate_hz": plan.physics_rate_hz,
         "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes,
         "bag": None if plan.bag_dir is None else str(plan.bag_dir),
-        **state["counters"], "wall_time_s": wall,
+        **state["counters"], "wall_time_s": wall, "run_wall_time_s": running,
         "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / wall,
     }
     if failure:
         result["error"] = failure
         return exit_code, result
-    result.update(accumulator.result().as_dict())
+    try:
+        result.update(accumulator.result().as_dict())
+    except ValueError as error:  # a run shorter than the metric windows (benchmarks)
+        result["metrics_error"] = str(error)
     return 0, result

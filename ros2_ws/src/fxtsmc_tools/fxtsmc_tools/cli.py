@@ -95,7 +95,7 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         from fxtsmc_tools.report import ReportError, analyse_bag
 
         try:
-            report = analyse_bag(str(bag_dir), args.plots)
+            report = analyse_bag(str(bag_dir), Path(args.plots) if args.plots else bag_dir / "figures")
         except ReportError as error:
             print(f"fxtsmc bringup: the report of {bag_dir} failed: {error}", file=sys.stderr)
             return 1
@@ -185,8 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
     bringup.add_argument("--no-record", action="store_true", help="do not record a bag")
     bringup.add_argument("--output", "-o", type=Path, metavar="DIR",
                          help="bag folder (default bags/<scenario>-<UTC timestamp>)")
-    bringup.add_argument("--plots", type=Path, metavar="DIR",
-                         help="after the run, report on the bag and write Figures 1-8 into DIR")
+    bringup.add_argument("--plots", nargs="?", const="", metavar="DIR",
+                         help="after the run, report on the bag and write Figures 1-8 into DIR "
+                              "(default <bag>/figures)")
     bringup.set_defaults(handler=_bringup, parser=bringup)
     report = commands.add_parser("report", help="Tables 1-2, peak torques, settling time and figures of a bag",
                                  add_help=False)
