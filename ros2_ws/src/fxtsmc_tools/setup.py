@@ -5,7 +5,7 @@ package_name = "fxtsmc_tools"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name, package_name + ".bag"],
+    packages=[package_name, package_name + ".ros2cli", package_name + ".bag"],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -15,5 +15,8 @@ setup(
     maintainer_email="fxtsmc@example.org",
     description="fxtsmc command line: simulate, bring-up, report, benchmarks, and ros2-compatible verbs for wheel-only installs.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["fxtsmc = fxtsmc_tools.cli:main"]},
+    entry_points={"console_scripts": [
+        "fxtsmc = fxtsmc_tools.cli:main",
+        "fxtsmc-ros2 = fxtsmc_tools.ros2cli.main:main",
+    ]},
 )
