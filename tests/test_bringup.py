@@ -70,10 +70,11 @@ def test_bringup_matches_in_process_and_the_bag_reads_back(ros_env, tmp_path):
                             env=ros_env, capture_output=True, text=True, timeout=300)
     assert report.returncode == 0, report.stderr
     counts = json.loads(report.stdout)["message_counts"]
-    assert counts["/fxtsmc_controller/diagnostics"] == 10_000
-    assert counts["/effort_controller/commands"] == 10_000
-    assert counts["/joint_states"] == 10_001  # states 0..10 000: the last one is the horizon
-    assert counts["/reference"] >= 10_000 and counts["/clock"] == 10_001 and counts["/perturbation"] == 10_001
+    # States 0..10 000 and an answer to each; the answer to the horizon state is not applied.
+    assert counts["/fxtsmc_controller/diagnostics"] == 10_001
+    assert counts["/effort_controller/commands"] == 10_001
+    assert counts["/joint_states"] == 10_001
+    assert counts["/reference"] == 10_001 and counts["/clock"] == 10_001 and counts["/perturbation"] == 10_001
     parameters = yaml.safe_load((bag / "parameters.yaml").read_text())
     assert parameters["fxtsmc_controller"]["ros__parameters"]["k_s"] == [200.0, 100.0, 35.0]
     assert "stdout" not in err and "Traceback" not in err

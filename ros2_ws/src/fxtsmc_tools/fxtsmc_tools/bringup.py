@@ -135,7 +135,6 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     """Run the graph for `plan`; (exit code, result dict with the metrics and run facts)."""
     import rclpy
     from rclpy.node import Node
-    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
 
@@ -147,22 +146,23 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID") if k in env})
     accumulator = MetricsAccumulator(3)
-    state = {"steps": 0, "t": 0.0, "clock_ns": -1, "last_at": time.monotonic(), "counters": {}}
+    state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}}
     horizon_ns = fx.time_to_ns(plan.duration_s - 0.5 / plan.physics_rate_hz)
 
     def on_diagnostics(msg: Float64MultiArray) -> None:
         blocks = fx.decode_blocks(msg)
+        state["last_at"] = time.monotonic()
+        state["counters"] = {name: int(blocks[name][0]) for name in ("bad_joint_states", "bad_references")}
+        if fx.time_to_ns(float(blocks["t"][0])) >= horizon_ns:
+            state["final"] = True  # the answer to the state at the horizon: never applied
+            return
         accumulator.add(blocks["t"], blocks["e"], blocks["e_dot"], blocks["tau"])
         state["steps"] += 1
         state["t"] = float(blocks["t"][0])
-        state["last_at"] = time.monotonic()
-        state["counters"] = {name: int(blocks[name][0]) for name in ("bad_joint_states", "bad_references")}
 
     rclpy.init()
     node = Node("fxtsmc_bringup")
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS)
-    node.create_subscription(Clock, fx.TOPIC_CLOCK, lambda msg: state.update(clock_ns=fx.ns_from_stamp(msg.clock)),
-                             fx.STREAM_QOS)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     progress = _Progress(plan)
     exit_code, failure = 0, None
@@ -188,8 +188,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
             rclpy.spin_once(node, timeout_sec=0.05)
         start_client.call_async(Trigger.Request())
         state["last_at"] = running_since = time.monotonic()
-        # Done when every step is answered and the plant has published its state at the horizon.
-        while state["steps"] < plan.expected_steps or state["clock_ns"] < horizon_ns:
+        # Done when the controller has answered the plant's last state, the one at the horizon.
+        while not state["final"]:
             rclpy.spin_once(node, timeout_sec=0.05)
             progress.show(state["t"], state["steps"])
             dead = group.exited()

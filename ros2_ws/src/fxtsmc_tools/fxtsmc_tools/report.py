@@ -3,7 +3,8 @@ Figures 1-8 of a recorded run, from the bag alone (no re-simulation), streaming 
 
 The metrics come from the controller's diagnostics (t, e, ė, τ of every answered state), fed
 to the same accumulator as the live bring-up, in the same order, so the numbers are the live
-run's. /joint_states, /reference and /perturbation add q, q_d and τ_p to the figures.
+run's. Like the live run, they leave out the answer to the plant's last state (the horizon,
+the last /clock of the bag), which no physics step follows. /joint_states, /reference and /perturbation add q, q_d and τ_p to the figures.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ class ReportError(RuntimeError):
 def analyse_bag(path: str, plots: Path | None = None) -> dict:
     """Metrics (and figures, if `plots`) of the run recorded in the bag at `path`."""
     from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import JointTrajectory
@@ -46,18 +48,24 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
         raise ReportError(f"bag '{path}' has no messages on {fx.TOPIC_DIAGNOSTICS}, which the report needs; "
                           f"it has: {', '.join(sorted(counts)) or 'no topics'}")
     accumulator, series = None, PlotSeries()
+    held = None  # the latest diagnostics, added once a later one shows it is not the horizon's
+    horizon_ns = None  # the last /clock in the bag
     first_log_ns = last_log_ns = None
     try:
-        for message in bag.messages(RUN_TOPICS):
+        for message in bag.messages((*RUN_TOPICS, fx.TOPIC_CLOCK)):
             if message.topic == fx.TOPIC_DIAGNOSTICS:
                 blocks = fx.decode_blocks(deserialize_message(message.data, Float64MultiArray))
                 if accumulator is None:
                     accumulator = MetricsAccumulator(blocks["e"].size)
-                accumulator.add(blocks["t"], blocks["e"], blocks["e_dot"], blocks["tau"])
+                if held is not None:
+                    accumulator.add(held["t"], held["e"], held["e_dot"], held["tau"])
+                held = blocks
                 series.add(blocks["t"], e=blocks["e"], e_dot=blocks["e_dot"], s=blocks["s"], tau=blocks["tau"],
                            k=blocks["k"])
                 first_log_ns = message.log_time_ns if first_log_ns is None else first_log_ns
                 last_log_ns = message.log_time_ns
+            elif message.topic == fx.TOPIC_CLOCK:
+                horizon_ns = fx.ns_from_stamp(deserialize_message(message.data, Clock).clock)
             elif message.topic == fx.TOPIC_JOINT_STATES:
                 msg = deserialize_message(message.data, JointState)
                 series.add(fx.ns_from_stamp(msg.header.stamp) / 1e9, q=np.array(msg.position))
@@ -70,6 +78,8 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
                 series.add(blocks["t"], tau_p=blocks["tau_p"])
     except (BagError, ValueError, KeyError) as error:
         raise ReportError(f"bag '{path}': {error}") from None
+    if horizon_ns is None or fx.time_to_ns(float(held["t"][0])) < horizon_ns:
+        accumulator.add(held["t"], held["e"], held["e_dot"], held["tau"])
     try:
         metrics = accumulator.result().as_dict()
     except ValueError as error:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 import shlex
+import signal
 import subprocess
 
 
@@ -35,6 +36,9 @@ def _run(args: argparse.Namespace):
         return "Multiple executables found:" + "".join(f"\n- {p}" for p in matches)
     prefix = shlex.split(args.prefix) if args.prefix is not None else []
     process = subprocess.Popen(prefix + [matches[0]] + args.argv)
+    # A Ctrl-C reaches the whole process group, the child included; a SIGTERM (a supervisor
+    # stopping us) is passed on, so that the child never outlives us.
+    signal.signal(signal.SIGTERM, lambda signum, frame: process.send_signal(signal.SIGTERM))
     while True:
         try:
             return process.wait()
