@@ -9,10 +9,15 @@ import sys
 import time
 from pathlib import Path
 
+import textwrap
+
 import pytest
 import yaml
+from conftest import fresh_domain_id
 
 RATE = "1000"  # control = physics = 1 kHz: 10 000 lockstep steps, about half a minute here
+METRIC_KEYS = ("rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm", "peak_torque_steady_nm",
+               "settling_time_s")
 
 
 def _processes_in_domain(domain: str) -> list[int]:
@@ -43,42 +48,125 @@ def _bringup(env, *args, **popen):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
 
 
-def test_bringup_matches_in_process_and_the_bag_reads_back(ros_env, tmp_path):
-    bag = tmp_path / "paper68-run"
-    process = _bringup(ros_env, "--control-rate", RATE, "--physics-rate", RATE, "--json", "-o", str(bag),
-                       "--plots", str(tmp_path / "figures"))
+@pytest.fixture(scope="module")
+def paper68_run(tmp_path_factory):
+    """One recorded lockstep bring-up of paper68 at 1 kHz: (live JSON, bag folder, stderr, env)."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(fresh_domain_id()))
+    folder = tmp_path_factory.mktemp("bringup")
+    bag = folder / "paper68-run"
+    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--json", "-o", str(bag),
+                       "--plots", str(folder / "figures"))
     try:
         out, err = process.communicate(timeout=600)
     finally:
         process.kill()
     assert process.returncode == 0, err[-3000:]
-    live = json.loads(out)
+    return json.loads(out), bag, err, env
+
+
+def test_bringup_gives_the_in_process_numbers_bit_for_bit(paper68_run):
+    live, _, err, env = paper68_run
     simulate = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", "paper68",
                                "--control-rate", RATE, "--physics-rate", RATE, "--json"],
-                              env=ros_env, capture_output=True, text=True, timeout=300)
+                              env=env, capture_output=True, text=True, timeout=300)
     in_process = json.loads(simulate.stdout)
     # Lockstep with the trajectory on the physics time grid: the same floats as the in-process
     # loop, so every metric is equal bit for bit.
-    for key in ("rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm", "peak_torque_steady_nm",
-                "settling_time_s"):
+    for key in METRIC_KEYS:
         assert live[key] == in_process[key], key
     assert live["steps"] == 10_000 and live["exit_codes"] == {"plant": 0, "controller": 0, "trajectory": 0,
                                                                "recorder": 0}
+    assert "Traceback" not in err and "t =" in err  # the progress line
+
+
+def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
+    live, bag, _, env = paper68_run
     assert live["report_matches_live"] is True and len(live["figures"]) == 7
-    # The bag: every topic of the graph, one diagnostics message per step, the parameters in force.
     report = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "report", str(bag), "--json"],
-                            env=ros_env, capture_output=True, text=True, timeout=300)
+                            env=env, capture_output=True, text=True, timeout=300)
     assert report.returncode == 0, report.stderr
-    counts = json.loads(report.stdout)["message_counts"]
-    # States 0..10 000 and an answer to each; the answer to the horizon state is not applied.
-    assert counts["/fxtsmc_controller/diagnostics"] == 10_001
-    assert counts["/effort_controller/commands"] == 10_001
-    assert counts["/joint_states"] == 10_001
-    assert counts["/reference"] == 10_001 and counts["/clock"] == 10_001 and counts["/perturbation"] == 10_001
+    result = json.loads(report.stdout)
+    for key in METRIC_KEYS:
+        assert result[key] == live[key], key
+    # Every topic of the graph: states 0..10 000 and an answer to each (the answer to the
+    # horizon state is recorded, never applied, and left out of the metrics).
+    counts = result["message_counts"]
+    for topic in ("/fxtsmc_controller/diagnostics", "/effort_controller/commands", "/joint_states", "/reference",
+                  "/clock", "/perturbation"):
+        assert counts[topic] == 10_001, topic
+    assert "/parameter_events" in counts
     parameters = yaml.safe_load((bag / "parameters.yaml").read_text())
     assert parameters["fxtsmc_controller"]["ros__parameters"]["k_s"] == [200.0, 100.0, 35.0]
-    assert "stdout" not in err and "Traceback" not in err
-    assert "t =" in err  # the progress line
+    assert parameters["fxtsmc_plant"]["ros__parameters"]["scenario"] == "paper68"
+
+
+def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run):
+    """Play /joint_states of the recorded run into a fresh graph with no controller (another
+    domain): the same count, stamps and values as recorded."""
+    _, bag, _, _ = paper68_run
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from fxtsmc_tools.bag.storage import open_bag
+
+    def fields(msg):
+        return (msg.header.stamp.sec, msg.header.stamp.nanosec, list(msg.name), list(msg.position),
+                list(msg.velocity), list(msg.effort))
+
+    recorded = [fields(deserialize_message(m.data, JointState)) for m in open_bag(str(bag)).messages(["/joint_states"])]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(fresh_domain_id()))
+    listener_code = textwrap.dedent("""
+        import json, sys, time, rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        rclpy.init()
+        node = rclpy.create_node("replay_listener")
+        got = []
+        node.create_subscription(JointState, "/joint_states", got.append,
+                                 QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE))
+        deadline = time.monotonic() + 120
+        while len(got) < int(sys.argv[1]) and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        print(json.dumps([[m.header.stamp.sec, m.header.stamp.nanosec, list(m.name), list(m.position),
+                           list(m.velocity), list(m.effort)] for m in got]))
+    """)
+    listener = subprocess.Popen([sys.executable, "-c", listener_code, str(len(recorded))], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        play = subprocess.run([sys.executable, "-m", "fxtsmc_tools.bag", "play", str(bag), "--topics", "/joint_states",
+                               "--rate", "20", "--wait-for-subscribers", "30"], env=env, capture_output=True,
+                              text=True, timeout=300)
+        assert play.returncode == 0, play.stderr
+        out, err = listener.communicate(timeout=150)
+    finally:
+        listener.kill()
+    replayed = [tuple(x) for x in json.loads(out)]
+    assert len(replayed) == len(recorded) == 10_001
+    assert replayed == [tuple(x) for x in recorded]
+
+
+def test_report_bad_input_is_a_clear_error(paper68_run, tmp_path):
+    _, bag, _, env = paper68_run
+
+    def report(path) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "report", str(path)], env=env,
+                              capture_output=True, text=True, timeout=120)
+
+    missing = report(tmp_path / "nope")
+    assert missing.returncode == 2 and "does not exist" in missing.stderr
+    truncated = tmp_path / "truncated"
+    truncated.mkdir()
+    mcap = next(bag.glob("*.mcap"))
+    (truncated / mcap.name).write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    (truncated / "metadata.yaml").write_text((bag / "metadata.yaml").read_text())
+    cut = report(truncated)
+    assert cut.returncode == 2 and "reindex" in cut.stderr
+    garbage = tmp_path / "garbage"
+    garbage.mkdir()
+    (garbage / "garbage_0.mcap").write_bytes(b"not a bag" * 100)
+    assert report(garbage).returncode == 2
+    for result in (missing, cut, report(garbage)):
+        assert "Traceback" not in result.stderr and result.stderr.startswith("fxtsmc report: error:")
 
 
 def test_a_dying_node_fails_the_bringup_and_leaves_no_orphans(ros_env):
