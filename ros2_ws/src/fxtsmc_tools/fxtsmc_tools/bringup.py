@@ -12,6 +12,7 @@ import dataclasses
 import datetime
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -170,8 +171,9 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     group = ProcessGroup(env)
     parameters = None
     try:
-        if plan.bag_dir is not None:
-            group.start("recorder", recorder_command(plan.bag_dir))
+        if plan.bag_dir is not None:  # its log goes into the bag folder once it has finished
+            recorder_log = tempfile.TemporaryFile()
+            group.start("recorder", recorder_command(plan.bag_dir), stdout=recorder_log, stderr=recorder_log)
         for name, argv in node_commands(plan, paper_params_file()):
             group.start(name, argv)
         # Start the clock only once the plant serves ~/start, we hear the controller, and the
@@ -217,6 +219,12 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
             import yaml
 
             (plan.bag_dir / "parameters.yaml").write_text(yaml.safe_dump(parameters, sort_keys=False))
+        recorder_log.seek(0)
+        if plan.bag_dir.is_dir():
+            (plan.bag_dir / "recorder.log").write_bytes(recorder_log.read())
+        elif failure:
+            sys.stderr.write(recorder_log.read().decode(errors="replace"))
+        recorder_log.close()
     result = {
         "scenario": plan.scenario, "mode": plan.mode,
         "control_rate_hz": plan.control_rate_hz, "physics_rate_hz": plan.physics_rate_hz,

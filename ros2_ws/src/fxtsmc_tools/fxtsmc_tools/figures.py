@@ -44,6 +44,7 @@ class _Thinned:
     def __init__(self, max_points: int) -> None:
         self.max_points, self.stride, self.count = max_points, 1, 0
         self._parts = {"thin": ([], []), "zoom": ([], [])}
+        self._thin_points = 0
 
     def add(self, t: np.ndarray, values: np.ndarray) -> None:
         index = self.count + np.arange(t.size)
@@ -55,9 +56,12 @@ class _Thinned:
             if keep.any():
                 self._parts[which][0].append(t[keep])
                 self._parts[which][1].append(values[keep])
-        times, rows = self._parts["thin"]
-        if sum(x.size for x in times) > 2 * self.max_points:
+                if which == "thin":
+                    self._thin_points += int(keep.sum())
+        if self._thin_points > 2 * self.max_points:
+            times, rows = self._parts["thin"]
             self._parts["thin"] = ([np.concatenate(times)[::2]], [np.concatenate(rows)[::2]])
+            self._thin_points = self._parts["thin"][0][0].size
             self.stride *= 2
 
     def arrays(self, which: str) -> tuple[np.ndarray, np.ndarray]:
