@@ -11,8 +11,6 @@ from __future__ import annotations
 import collections
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -27,6 +25,7 @@ from fxtsmc_controller.parameters import (
     torque_limit_from_parameter,
 )
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py.node_main import spin_node
 
 REFERENCE_BUFFER = 16  # references kept while their joint state is on its way
 WARN_PERIOD_S = 2.0
@@ -144,21 +143,7 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ControllerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGTERM shut the context down while spin() was building its wait set: a clean stop.
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(ControllerNode, args)
 
 
 if __name__ == "__main__":

@@ -25,8 +25,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -34,6 +32,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_sim.closed_loop import physics_steps_per_control_step
 from fxtsmc_sim.plant import PyBulletPlant
 from fxtsmc_sim.scenarios import get_scenario
@@ -193,21 +192,7 @@ class PlantNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlantNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGTERM shut the context down while spin() was building its wait set: a clean stop.
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(PlantNode, args)
 
 
 if __name__ == "__main__":

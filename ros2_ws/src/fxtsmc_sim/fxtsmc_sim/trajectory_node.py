@@ -11,14 +11,13 @@ the reference is bit-identical to the in-process loop's `reference.sample(plant.
 
 from __future__ import annotations
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_sim.scenarios import get_scenario
 
 
@@ -50,21 +49,7 @@ class TrajectoryNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = TrajectoryNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGTERM shut the context down while spin() was building its wait set: a clean stop.
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(TrajectoryNode, args)
 
 
 if __name__ == "__main__":

@@ -27,22 +27,30 @@ def positive_number(text: str) -> float:
     return value
 
 
-def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    # Imported here so that `fxtsmc --help` does not load PyBullet.
-    from fxtsmc_sim.closed_loop import physics_steps_per_control_step, run_closed_loop
-    from fxtsmc_sim.metrics import tape_metrics
+def _scenario_and_duration(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    """The scenario and horizon of a run, the rates checked; argparse's error otherwise."""
+    from fxtsmc_sim.closed_loop import physics_steps_per_control_step
     from fxtsmc_sim.scenarios import get_scenario
 
-    from fxtsmc_tools.tables import metrics_table
-
-    scenario = get_scenario(args.scenario)
     try:
         physics_steps_per_control_step(args.control_rate, args.physics_rate)
     except ValueError as error:
         parser.error(str(error))
+    scenario = get_scenario(args.scenario)
     duration = scenario.duration_s if args.duration is None else args.duration
     if duration < 9.6:
         parser.error(f"--duration must be at least 9.6 s to cover the metric windows, got {duration:g}")
+    return scenario, duration
+
+
+def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    # Imported here so that `fxtsmc --help` does not load PyBullet.
+    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_sim.metrics import tape_metrics
+
+    from fxtsmc_tools.tables import metrics_table
+
+    scenario, duration = _scenario_and_duration(args, parser)
     start = time.perf_counter()
     tape = run_closed_loop(
         scenario=scenario, control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate,
@@ -71,20 +79,10 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 
 def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from fxtsmc_sim.closed_loop import physics_steps_per_control_step
-    from fxtsmc_sim.scenarios import get_scenario
-
     from fxtsmc_tools.bringup import BringupPlan, default_bag_dir, run_bringup
     from fxtsmc_tools.tables import metrics_table
 
-    scenario = get_scenario(args.scenario)
-    try:
-        physics_steps_per_control_step(args.control_rate, args.physics_rate)
-    except ValueError as error:
-        parser.error(str(error))
-    duration = scenario.duration_s if args.duration is None else args.duration
-    if duration < 9.6:
-        parser.error(f"--duration must be at least 9.6 s to cover the metric windows, got {duration:g}")
+    scenario, duration = _scenario_and_duration(args, parser)
     bag_dir = None if args.no_record else (args.output or default_bag_dir(scenario.name))
     if bag_dir is not None and bag_dir.exists():
         parser.error(f"--output {bag_dir} exists already; rosbag2 does not overwrite a bag")
