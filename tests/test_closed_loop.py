@@ -140,3 +140,19 @@ def test_streamed_settling_time_across_batches():
     assert acc.result().settling_time_s is None
     with pytest.raises(ValueError, match="too short"):
         MetricsAccumulator(1).result()
+
+
+def test_another_controller_can_close_the_loop():
+    from fxtsmc_controller.law import LawTerms
+
+    calls = []
+
+    def hold_still(q, q_dot, ref):  # zero torque: the arm falls under gravity
+        calls.append(ref.q_d.copy())
+        zero = np.zeros(3)
+        return LawTerms(tau=zero, e=q - ref.q_d, e_dot=q_dot - ref.q_dot_d, s=zero, k=0.0)
+
+    tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=1000, physics_rate_hz=1000,
+                           duration_s=0.2, controller=hold_still)
+    assert len(calls) == 200 and np.all(tape.tau == 0.0)
+    assert abs(tape.q[-1, 1] - tape.q[0, 1]) > 0.01  # the shoulder moved without a controller

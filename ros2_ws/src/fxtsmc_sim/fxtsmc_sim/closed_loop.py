@@ -8,15 +8,20 @@ the same parts through messages.
 from __future__ import annotations
 
 import dataclasses
+from typing import Callable
 
 import numpy as np
 
 from fxtsmc_controller.gains import Gains
-from fxtsmc_controller.law import control_torque
+from fxtsmc_controller.law import LawTerms, control_torque
 from fxtsmc_sim.plant import PyBulletPlant
+from fxtsmc_sim.reference import ReferenceSample
 from fxtsmc_sim.scenarios import Scenario
 
 TAPE_SIGNALS = ("q", "q_dot", "q_d", "q_dot_d", "tau", "tau_p", "s")
+
+# q (rad), q̇ (rad/s), the reference sample at that time -> the torque and the law's terms
+Controller = Callable[[np.ndarray, np.ndarray, ReferenceSample], LawTerms]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -70,8 +75,11 @@ def run_closed_loop(
     physics_rate_hz: float,
     gains: Gains | None = None,
     duration_s: float | None = None,
+    controller: Controller | None = None,
 ) -> Tape:
-    """Run `scenario` with the paper's law and return its tape (deterministic)."""
+    """Run `scenario` and return its tape (deterministic). The controller is the paper's law
+    with `gains` (the paper's by default) and the robot's torque limits, unless `controller`
+    is given: any `controller(q, q_dot, reference_sample) -> LawTerms`, e.g. a comparison law."""
     gains = Gains() if gains is None else gains
     if gains.n_joints != scenario.robot.n_joints:
         raise ValueError(f"gains are for {gains.n_joints} joints, the robot has {scenario.robot.n_joints}")
@@ -82,6 +90,9 @@ def run_closed_loop(
     m, n = int(round(duration_s * control_rate_hz)), scenario.robot.n_joints
     robot = scenario.robot
     torque_limit = np.asarray(robot.effort_limits, dtype=float)  # the controller knows them
+    if controller is None:
+        def controller(q, q_dot, ref):
+            return control_torque(q, q_dot, ref.q_d, ref.q_dot_d, gains, torque_limit)
     signals = {name: np.empty((m, n)) for name in TAPE_SIGNALS}
     k_gain = np.empty(m)
     reference, perturbation = scenario.reference, scenario.perturbation
@@ -93,7 +104,7 @@ def run_closed_loop(
         for i in range(m):
             state = plant.state()
             ref = reference.sample(plant.time)
-            terms = control_torque(state.q, state.q_dot, ref.q_d, ref.q_dot_d, gains, torque_limit)
+            terms = controller(state.q, state.q_dot, ref)
             signals["tau"][i] = plant.set_torque(terms.tau)
             for step in range(substeps):
                 tau_p = perturbation.torque(plant.time)
