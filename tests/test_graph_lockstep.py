@@ -280,3 +280,5 @@ def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, r
         assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)  # sim time advances
     finally:
         stop([process])
+    log = (tmp_path / "plant_node.log").read_text()
+    assert "torque zeroed by the watchdog (watchdog trips so far: 1)" in log

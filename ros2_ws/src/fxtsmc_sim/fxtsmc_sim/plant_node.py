@@ -72,6 +72,7 @@ class PlantNode(Node):
         )
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
         self._bad_commands = 0
+        self._watchdog_trips = 0
         self._waiting_ns = None  # lockstep: stamp of the published state awaiting its answer
         self._published_at = 0.0  # wall time of that publication
         self._started = self._done = False
@@ -165,7 +166,12 @@ class PlantNode(Node):
         if self._done:
             return
         if time.monotonic() - self._last_command_at > self._watchdog_timeout_s:
-            self._plant.set_torque(np.zeros(self._plant.n_joints))  # stale commands: zero torque
+            if np.any(self._plant.applied_torque != 0.0):  # stale commands: zero torque
+                self._plant.set_torque(np.zeros(self._plant.n_joints))
+                self._watchdog_trips += 1
+                self.get_logger().warning(
+                    f"no command for {self._watchdog_timeout_s:g} s: torque zeroed by the watchdog "
+                    f"(watchdog trips so far: {self._watchdog_trips})", throttle_duration_sec=WARN_PERIOD_S)
         self._step()
         self._ticks += 1
         if self._ticks % self._substeps == 0:
