@@ -72,3 +72,14 @@ def test_robot_reports_the_sampled_bounds():
     assert 0.0865 <= bounds["lambda_h"] < bounds["lambda_H"]
     assert bounds["n_samples"] == 5000 and bounds["k_c"] > 0 and bounds["k_g"] > 0
     assert fxtsmc("robot", "--samples", "0").returncode == 2
+
+
+def test_commands_with_their_own_parsers_take_every_option():
+    theory = fxtsmc("theory", "--json")
+    assert theory.returncode == 0, theory.stderr
+    assert "T_s_max" in theory.stdout or "lambda_h" in json.loads(theory.stdout)
+    for command in ("report", "compare", "theory"):
+        helped = fxtsmc(command, "--help")
+        assert helped.returncode == 0 and f"fxtsmc {command}" in helped.stdout
+    bad = fxtsmc("compare", "--scenario", "nope")
+    assert bad.returncode == 2 and "invalid choice: 'nope'" in bad.stderr

@@ -3,6 +3,7 @@
     fxtsmc simulate --scenario paper68 --control-rate HZ --physics-rate HZ [--duration S] [--json]
     fxtsmc bringup --scenario paper68 [--mode lockstep|free] [--duration S] [--json]
     fxtsmc report BAG [--json] [--plots DIR]
+    fxtsmc compare --scenario paper68 [--control-rate HZ] [--json] [--plots DIR]
     fxtsmc theory [--gains FILE] [--json]
     fxtsmc robot [--samples N] [--seed S] [--json]
 """
@@ -125,7 +126,7 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 
 def _delegate(module: str, argv: list[str]) -> int:
-    """Commands with parsers of their own (`fxtsmc report`, `fxtsmc theory`)."""
+    """Commands with parsers of their own (`fxtsmc report`, `fxtsmc compare`, `fxtsmc theory`)."""
     import importlib
 
     return importlib.import_module(module).main(argv)
@@ -187,15 +188,13 @@ def build_parser() -> argparse.ArgumentParser:
                          help="after the run, report on the bag and write Figures 1-8 into DIR "
                               "(default <bag>/figures)")
     bringup.set_defaults(handler=_bringup, parser=bringup)
-    report = commands.add_parser("report", help="Tables 1-2, peak torques, settling time and figures of a bag",
-                                 add_help=False)
-    report.add_argument("rest", nargs=argparse.REMAINDER)
-    report.set_defaults(handler=lambda args, parser: _delegate("fxtsmc_tools.report", args.rest), parser=report)
-    theory = commands.add_parser("theory", help="the paper's bounds (16)-(22) for our arm and gains, with "
-                                 "equation numbers", add_help=False)
-    theory.add_argument("rest", nargs=argparse.REMAINDER)
-    theory.set_defaults(handler=lambda args, parser: _delegate("fxtsmc_tools.theory_report", args.rest),
-                        parser=theory)
+    # Listed for --help only: main() hands their arguments to their own parsers (DELEGATED).
+    for name, summary in (
+        ("report", "Tables 1-2, peak torques, settling time and figures of a bag"),
+        ("compare", "the paper's law and three comparison laws on one scenario, side by side"),
+        ("theory", "the paper's bounds (16)-(22) for our arm and gains, with equation numbers"),
+    ):
+        commands.add_parser(name, help=summary, add_help=False)
     robot = commands.add_parser("robot", help="our 3-DOF arm: parameters and sampled model bounds")
     robot.add_argument("--samples", type=int, default=200_000, help="sampled states (default 200000)")
     robot.add_argument("--seed", type=int, default=0)
@@ -204,7 +203,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Commands with parsers of their own: everything after the command name is theirs.
+DELEGATED = {"report": "fxtsmc_tools.report", "compare": "fxtsmc_tools.compare",
+             "theory": "fxtsmc_tools.theory_report"}
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in DELEGATED:
+        return _delegate(DELEGATED[argv[0]], argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     return args.handler(args, args.parser)

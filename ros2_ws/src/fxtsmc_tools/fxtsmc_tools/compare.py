@@ -1,0 +1,241 @@
+"""`fxtsmc compare --scenario NAME [--control-rate HZ] [--physics-rate HZ] [--json] [--plots DIR]`:
+the paper's law and every comparison law on one scenario, side by side (section 4).
+
+Each law runs in-process (PyBullet plant, zero-order hold at the control rate, the same
+reference and perturbation). The paper's law ("fxtsmc", eq. 8, paper's gains) uses no model;
+the comparison laws of `fxtsmc_controller.comparison_laws` get the exact model of the arm.
+Reported per law and joint: Tables 1-2 (RMSE of e and ė over [2, 10] s), peak |τ| in
+[0, 0.1] s and [9.5, 9.6] s, the settling time, a chattering index and the control energy:
+
+    chattering index  Σ_k |τ_i(t_{k+1}) − τ_i(t_k)| over samples in [2, 10] s, divided by 8 s:
+                      the total variation of the applied τ_i per second, N·m/s
+    control energy    ∫_0^T τ_i(t)² dt per joint over the whole run, N²·m²·s (exact for the
+                      held torque: Σ_k τ_i(t_k)² / f_control)
+
+With --plots DIR, overlay figures in the manner of the paper's Figures 2, 3 and 5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+PAPER_LAW = "fxtsmc"
+CHATTERING_WINDOW_S = (2.0, 10.0)  # the window of Tables 1-2
+_SLACK_S = 1e-9
+
+
+def positive_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return value
+
+
+def law_names() -> tuple[str, ...]:
+    from fxtsmc_controller.comparison_laws import COMPARISON_LAWS
+
+    return (PAPER_LAW, *COMPARISON_LAWS)
+
+
+def chattering_index(t: np.ndarray, tau: np.ndarray, window=CHATTERING_WINDOW_S) -> list[float]:
+    """Total variation of τ_i per second over the samples in `window`, per joint, N·m/s."""
+    inside = (t >= window[0] - _SLACK_S) & (t <= window[1] + _SLACK_S)
+    variation = np.sum(np.abs(np.diff(tau[inside], axis=0)), axis=0)
+    return (variation / (window[1] - window[0])).tolist()
+
+
+def control_energy(tau: np.ndarray, control_rate_hz: float) -> list[float]:
+    """∫ τ_i² dt per joint for a torque held over each control period, N²·m²·s."""
+    return (np.sum(np.square(tau), axis=0) / control_rate_hz).tolist()
+
+
+def run_law(name: str, scenario, control_rate_hz: float, physics_rate_hz: float):
+    """The tape of `name` on `scenario` (the paper's law for "fxtsmc")."""
+    from fxtsmc_controller.comparison_laws import COMPARISON_LAWS
+    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_sim.robot import ARM3, Arm3Model
+
+    controller = None
+    if name != PAPER_LAW:
+        # The exact model: Arm3Model(ARM3) holds the numbers written in the scenario's URDF.
+        controller = COMPARISON_LAWS[name](Arm3Model(ARM3), np.asarray(scenario.robot.effort_limits, dtype=float))
+    return run_closed_loop(scenario=scenario, control_rate_hz=control_rate_hz, physics_rate_hz=physics_rate_hz,
+                           controller=controller)
+
+
+def compare(scenario, control_rate_hz: float, physics_rate_hz: float, plots: Path | None = None) -> dict:
+    """Run every law; the result dictionary (the JSON of `--json`)."""
+    from fxtsmc_sim.metrics import tape_metrics
+
+    result = {"scenario": scenario.name, "control_rate_hz": control_rate_hz, "physics_rate_hz": physics_rate_hz,
+              "duration_s": scenario.duration_s, "laws": {}}
+    tapes = {}
+    for name in law_names():
+        start = time.perf_counter()
+        tape = run_law(name, scenario, control_rate_hz, physics_rate_hz)
+        wall = time.perf_counter() - start
+        result["laws"][name] = {
+            **tape_metrics(tape).as_dict(),
+            "chattering_index_nm_per_s": chattering_index(tape.t, tape.tau),
+            "control_energy_n2m2s": control_energy(tape.tau, control_rate_hz),
+            "max_abs_error_after_2s_rad": np.max(np.abs(tape.e[tape.t >= 2.0 - _SLACK_S]), axis=0).tolist(),
+            "wall_time_s": wall,
+        }
+        tapes[name] = tape
+    if plots is not None:
+        result["figures"] = [str(path) for path in write_overlay_figures(tapes, plots, title=scenario.name)]
+    return result
+
+
+def comparison_table(result: dict, *, title: str) -> str:
+    """Tables 1-2 and the torque measures, one column per law (the paper's column for paper68)."""
+    from fxtsmc_tools.tables import PAPER_TABLE_1_RAD, PAPER_TABLE_2_RAD_S
+
+    laws = result["laws"]
+    names = list(laws)
+    width = max(14, *(len(name) + 2 for name in names))
+    paper = result["scenario"] == "paper68"
+    n = len(next(iter(laws.values()))["rmse_position_rad"])
+
+    def header(label: str, extra: str = "") -> str:
+        return f"  {label:<10s}" + "".join(f"{name:>{width}s}" for name in names) + extra
+
+    lines = [title]
+    rows = (
+        ("Table 1  position RMSE [rad], t in [2, 10] s", "e", "rmse_position_rad", ".4e",
+         PAPER_TABLE_1_RAD if paper else None),
+        ("Table 2  velocity RMSE [rad/s], t in [2, 10] s", "ė", "rmse_velocity_rad_s", ".4e",
+         PAPER_TABLE_2_RAD_S if paper else None),
+        ("max |e| [rad], t in [2, 10] s", "e", "max_abs_error_after_2s_rad", ".3e", None),
+        ("peak |τ| [N·m], t in [0, 0.1] s", "τ", "peak_torque_start_nm", ".2f", None),
+        ("peak |τ| [N·m], t in [9.5, 9.6] s", "τ", "peak_torque_steady_nm", ".2f", None),
+        ("chattering index: total variation of τ per second [N·m/s], t in [2, 10] s", "τ",
+         "chattering_index_nm_per_s", ".4g", None),
+        ("control energy ∫ τ_i² dt [N²·m²·s], t in [0, 10] s", "τ", "control_energy_n2m2s", ".4g", None),
+    )
+    for heading, symbol, key, fmt, paper_values in rows:
+        lines += ["", heading, header("joint", f"{'paper (8)':>14s}" if paper_values else "")]
+        for i in range(n):
+            cells = "".join(f"{format(laws[name][key][i], fmt):>{width}s}" for name in names)
+            extra = f"{paper_values[i]:>14.4e}" if paper_values else ""
+            lines.append(f"  {symbol + str(i + 1):<10s}{cells}{extra}")
+    lines += ["", "settling time [s] (every |e_i| < 1e-3 rad from then on)", header("")]
+    settle = [laws[name]["settling_time_s"] for name in names]
+    lines.append("  " + " " * 10 + "".join(f"{'never' if s is None else f'{s:.4f}':>{width}s}" for s in settle))
+    lines.append("  wall [s]  " + "".join(f"{laws[name]['wall_time_s']:>{width}.2f}" for name in names))
+    return "\n".join(lines)
+
+
+def write_overlay_figures(tapes: dict, directory: Path, *, title: str = "") -> list[Path]:
+    """compare_fig2_errors.png, compare_fig3_velocity_errors.png, compare_fig5_torques.png:
+    every law on the same axes, Figures 2-3 with a [9.5, 9.6] s zoom, Figure 5 in [0, 0.1] s
+    and [9.5, 9.6] s."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from fxtsmc_sim.metrics import START_WINDOW_S, STEADY_WINDOW_S
+
+    directory.mkdir(parents=True, exist_ok=True)
+    styles = ("-", ":", "--", "-.", (0, (5, 1, 1, 1)))
+    n = next(iter(tapes.values())).e.shape[1]
+    written = []
+
+    def inside(t, window):
+        return (t >= window[0] - _SLACK_S) & (t <= window[1] + _SLACK_S)
+
+    def figure(signal: str, unit: str, name: str, heading: str, windows) -> None:
+        columns = len(windows)
+        fig, axes = plt.subplots(n, columns, figsize=(5.5 * columns, 1.9 * n + 1.0), squeeze=False)
+        fig.suptitle(f"{title}  {heading}".strip())
+        for law_index, (law, tape) in enumerate(tapes.items()):
+            values = getattr(tape, signal)
+            stride = max(1, tape.t.size // 5000)  # full-horizon panels: about 5000 points
+            for i in range(n):
+                for column, window in enumerate(windows):
+                    ax = axes[i, column]
+                    if window is None:
+                        t, v = tape.t[::stride], values[::stride, i]
+                    else:
+                        mask = inside(tape.t, window)
+                        t, v = tape.t[mask], values[mask, i]
+                        ax.set_xlim(*window)
+                    ax.plot(t, v, lw=0.8, ls=styles[law_index % len(styles)], label=law,
+                            drawstyle="steps-post" if signal == "tau" else "default")  # τ is held
+        for i in range(n):
+            axes[i, 0].set_ylabel(f"joint {i + 1} [{unit}]")
+            for column in range(columns):
+                axes[i, column].grid(alpha=0.3)
+        for column in range(columns):
+            axes[-1, column].set_xlabel("t [s]")
+        axes[0, -1].legend(loc="upper right", fontsize=7)
+        fig.tight_layout()
+        path = directory / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+    figure("e", "rad", "compare_fig2_errors.png", "Fig. 2: tracking errors e (right: [9.5, 9.6] s)",
+           (None, STEADY_WINDOW_S))
+    figure("e_dot", "rad/s", "compare_fig3_velocity_errors.png",
+           "Fig. 3: velocity errors ė (right: [9.5, 9.6] s)", (None, STEADY_WINDOW_S))
+    figure("tau", "N·m", "compare_fig5_torques.png", "Fig. 5: input torques τ (left: [0, 0.1] s, right: [9.5, 9.6] s)",
+           (START_WINDOW_S, STEADY_WINDOW_S))
+    return written
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from fxtsmc_sim.scenarios import SCENARIOS
+
+    parser = argparse.ArgumentParser(prog="fxtsmc compare", description=__doc__.strip().splitlines()[1].strip())
+    parser.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
+    parser.add_argument("--control-rate", type=positive_number, default=10000.0, metavar="HZ",
+                        help="law sampling rate; the torque is held in between (default 10000)")
+    parser.add_argument("--physics-rate", type=positive_number, default=10000.0, metavar="HZ",
+                        help="PyBullet step rate, a whole multiple of the control rate (default 10000)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    parser.add_argument("--plots", type=Path, metavar="DIR", help="write the overlay Figures 2, 3 and 5 into DIR")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from fxtsmc_sim.closed_loop import physics_steps_per_control_step
+    from fxtsmc_sim.scenarios import get_scenario
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        physics_steps_per_control_step(args.control_rate, args.physics_rate)
+    except ValueError as error:
+        parser.error(str(error))
+    if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
+        parser.error(f"--plots {args.plots} exists and is not a directory")
+    scenario = get_scenario(args.scenario)
+    if scenario.robot.name != "arm3":
+        parser.error(f"the comparison laws have the exact model of arm3 only, not of {scenario.robot.name}")
+    result = compare(scenario, args.control_rate, args.physics_rate, args.plots)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    title = (f"fxtsmc compare: {scenario.name} ({scenario.description}), control {args.control_rate:g} Hz, "
+             f"physics {args.physics_rate:g} Hz, {scenario.duration_s:g} s\n"
+             f"fxtsmc = the paper's law (8), no model; the others have the exact model")
+    print(comparison_table(result, title=title))
+    for path in result.get("figures", []):
+        print(f"figure: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
