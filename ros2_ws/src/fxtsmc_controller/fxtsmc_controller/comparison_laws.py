@@ -34,7 +34,7 @@ from typing import Callable
 
 import numpy as np
 
-from fxtsmc_controller.law import LawTerms
+from fxtsmc_controller.law import LawTerms, joint_vectors
 
 
 def _vector(name: str, value, n: int | None, *, positive: bool) -> np.ndarray:
@@ -53,15 +53,7 @@ def _vector(name: str, value, n: int | None, *, positive: bool) -> np.ndarray:
 def _validated_state(q, q_dot, ref, n: int):
     """(q, q̇, q_d, q̇_d, q̈_d) as float arrays of shape (n,), all finite; ValueError otherwise."""
     q_d, q_dot_d, q_ddot_d = ref
-    arrays = []
-    for name, value in (("q", q), ("q_dot", q_dot), ("q_d", q_d), ("q_dot_d", q_dot_d), ("q_ddot_d", q_ddot_d)):
-        array = np.asarray(value, dtype=float)
-        if array.shape != (n,):
-            raise ValueError(f"{name}: expected shape ({n},) for {n} joints, got {array.shape}")
-        if not np.all(np.isfinite(array)):
-            raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
-        arrays.append(array)
-    return arrays
+    return joint_vectors(n, q=q, q_dot=q_dot, q_d=q_d, q_dot_d=q_dot_d, q_ddot_d=q_ddot_d)
 
 
 def _model_torque(model, q, q_dot, acceleration, velocity) -> np.ndarray:

@@ -97,6 +97,20 @@ def torque_from_surface(s: np.ndarray, k: float, gains: Gains) -> np.ndarray:
     return -cubic - switching
 
 
+def joint_vectors(n: int, **vectors) -> list[np.ndarray]:
+    """Each keyword as a float array of shape (n,), in order; ValueError naming the first one
+    with the wrong shape or a non-finite entry."""
+    arrays = []
+    for name, value in vectors.items():
+        array = np.asarray(value, dtype=float)
+        if array.shape != (n,):
+            raise ValueError(f"{name}: expected shape ({n},) for {n} joints, got {array.shape}")
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
+        arrays.append(array)
+    return arrays
+
+
 def control_torque(
     q: np.ndarray,
     q_dot: np.ndarray,
@@ -112,15 +126,7 @@ def control_torque(
     Raises ValueError when an input has the wrong shape or is not finite.
     """
     n = gains.n_joints
-    arrays = []
-    for name, value in (("q", q), ("q_dot", q_dot), ("q_d", q_d), ("q_dot_d", q_dot_d)):
-        array = np.asarray(value, dtype=float)
-        if array.shape != (n,):
-            raise ValueError(f"{name}: expected shape ({n},) for {n} joints, got {array.shape}")
-        if not np.all(np.isfinite(array)):
-            raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
-        arrays.append(array)
-    q, q_dot, q_d, q_dot_d = arrays
+    q, q_dot, q_d, q_dot_d = joint_vectors(n, q=q, q_dot=q_dot, q_d=q_d, q_dot_d=q_dot_d)
     if torque_limit is not None:
         torque_limit = np.asarray(torque_limit, dtype=float)
         if torque_limit.shape != (n,) or not np.all(torque_limit > 0):  # NaN fails "> 0" too

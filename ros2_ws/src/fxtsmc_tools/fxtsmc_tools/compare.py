@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -29,16 +28,6 @@ import numpy as np
 PAPER_LAW = "fxtsmc"
 CHATTERING_WINDOW_S = (2.0, 10.0)  # the window of Tables 1-2
 _SLACK_S = 1e-9
-
-
-def positive_number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
-    return value
 
 
 def law_names() -> tuple[str, ...]:
@@ -197,6 +186,8 @@ def write_overlay_figures(tapes: dict, directory: Path, *, title: str = "") -> l
 
 def build_parser() -> argparse.ArgumentParser:
     from fxtsmc_sim.scenarios import SCENARIOS
+
+    from fxtsmc_tools.cli import positive_number
 
     parser = argparse.ArgumentParser(prog="fxtsmc compare", description=__doc__.strip().splitlines()[1].strip())
     parser.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
