@@ -102,29 +102,9 @@ class _Progress:
 
 def _parameters_in_force(node, names: tuple[str, ...], timeout_s: float = 5.0) -> dict:
     """{node: {ros__parameters: {...}}} of the named nodes, as `ros2 param dump` writes them."""
-    import rclpy
-    from rcl_interfaces.srv import GetParameters, ListParameters
-    from rclpy.parameter import parameter_value_to_python
+    from fxtsmc_tools.ros2cli.param import Remote, parameters_of
 
-    def call(client, request):
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            raise RuntimeError(f"service {client.srv_name} did not answer")
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
-        if future.result() is None:
-            raise RuntimeError(f"service {client.srv_name} did not answer")
-        return future.result()
-
-    dump = {}
-    for name in names:
-        listed = call(node.create_client(ListParameters, f"{name}/list_parameters"), ListParameters.Request())
-        keys = sorted(listed.result.names)
-        values = call(node.create_client(GetParameters, f"{name}/get_parameters"),
-                      GetParameters.Request(names=keys)).values
-        as_python = (parameter_value_to_python(value) for value in values)
-        dump[name.lstrip("/")] = {"ros__parameters": {
-            key: v if isinstance(v, (bool, int, float, str)) else list(v) for key, v in zip(keys, as_python)}}
-    return dump
+    return {name.lstrip("/"): {"ros__parameters": parameters_of(Remote(node, name, timeout_s))} for name in names}
 
 
 def _recorder_hears_everything(node) -> bool:

@@ -36,7 +36,7 @@ _GET_LABELS = {  # ros2param's `get`: ParameterType -> (label, ParameterValue fi
 }
 
 
-class _Remote:
+class Remote:
     """The parameter services of one remote node, called from the CLI node."""
 
     def __init__(self, node, node_name: str, service_timeout_s: float | None):
@@ -67,11 +67,11 @@ def _on_node(verb):
             if not wait_for_node(node, node_name, include_hidden=args.include_hidden_nodes,
                                  timeout_s=args.timeout):
                 return "Node not found"
-            return verb(_Remote(node, node_name, getattr(args, "service_timeout", None)), args)
+            return verb(Remote(node, node_name, getattr(args, "service_timeout", None)), args)
     return handler
 
 
-def _get(remote: _Remote, args: argparse.Namespace):
+def _get(remote: Remote, args: argparse.Namespace):
     response = remote.call("get_parameters", [args.parameter_name])
     if not response.values:
         return "Parameter not set"
@@ -95,7 +95,7 @@ def _check_pairs(args: argparse.Namespace):
     return _on_node(_set)(args)
 
 
-def _set(remote: _Remote, args: argparse.Namespace):
+def _set(remote: Remote, args: argparse.Namespace):
     from rcl_interfaces.msg import Parameter
     from rclpy.parameter import get_parameter_value
 
@@ -120,11 +120,11 @@ def _list(args: argparse.Namespace):
         for name in sorted(n.full_name for n in node_names(node, include_hidden=args.include_hidden_nodes)):
             if name + "/list_parameters" in services:
                 print(f"{name}:")
-                _list_one(_Remote(node, name, None), args)
+                _list_one(Remote(node, name, None), args)
     return None
 
 
-def _list_one(remote: _Remote, args: argparse.Namespace):
+def _list_one(remote: Remote, args: argparse.Namespace):
     response = remote.call("list_parameters", args.param_prefixes or None)
     names = sorted(response.result.names)
     if not args.param_type:
@@ -137,7 +137,7 @@ def _list_one(remote: _Remote, args: argparse.Namespace):
     return None
 
 
-def _describe(remote: _Remote, args: argparse.Namespace):
+def _describe(remote: Remote, args: argparse.Namespace):
     for descriptor in remote.call("describe_parameters", args.parameter_names).descriptors:
         print("Parameter name:", descriptor.name)
         print("  Type:", _TYPE_NAMES.get(descriptor.type, descriptor.type))
@@ -165,15 +165,21 @@ def _insert(tree: dict, dotted_name: str, value) -> None:
         tree[dotted_name] = value
 
 
-def _dump(remote: _Remote, args: argparse.Namespace):
+def parameters_of(remote: Remote) -> dict:
+    """Every parameter of the remote node, nested at the dots, as plain Python values."""
     from rclpy.parameter import parameter_value_to_python
 
     names = sorted(remote.call("list_parameters", None).result.names)
     values = remote.call("get_parameters", names).values
     parameters: dict = {}
     for name, value in zip(names, values):
-        _insert(parameters, name, parameter_value_to_python(value))
-    print(yaml.dump({remote.node_name: {"ros__parameters": parameters}}, default_flow_style=False))
+        plain = parameter_value_to_python(value)
+        _insert(parameters, name, plain if isinstance(plain, (bool, int, float, str)) else list(plain))
+    return parameters
+
+
+def _dump(remote: Remote, args: argparse.Namespace):
+    print(yaml.dump({remote.node_name: {"ros__parameters": parameters_of(remote)}}, default_flow_style=False))
     return None
 
 
@@ -221,7 +227,7 @@ def _flatten(tree: dict, prefix: str = "") -> dict:
     return flat
 
 
-def _load(remote: _Remote, args: argparse.Namespace):
+def _load(remote: Remote, args: argparse.Namespace):
     parameters = parameters_from_file(args.parameter_file, remote.node_name, args.use_wildcard)
     response = remote.call("set_parameters", parameters)
     for parameter, result in zip(parameters, response.results):
