@@ -112,11 +112,13 @@ def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
     for key in METRIC_KEYS:
         assert result[key] == live[key], key
     # Every topic of the graph: states 0..10 000 and an answer to each (the answer to the
-    # horizon state is recorded, never applied, and left out of the metrics).
+    # horizon state is recorded, never applied, and left out of the metrics); the reference of
+    # state 0, then each one a control period ahead of its state (lead_s), so one more.
     counts = result["message_counts"]
-    for topic in ("/fxtsmc_controller/diagnostics", "/effort_controller/commands", "/joint_states", "/reference",
+    for topic in ("/fxtsmc_controller/diagnostics", "/effort_controller/commands", "/joint_states",
                   "/clock", "/perturbation"):
         assert counts[topic] == 10_001, topic
+    assert counts["/reference"] == 10_002
     assert "/parameter_events" in counts
     parameters = yaml.safe_load((bag / "parameters.yaml").read_text())
     assert parameters["fxtsmc_controller"]["ros__parameters"]["k_s"] == [200.0, 100.0, 35.0]
@@ -156,8 +158,10 @@ def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run):
     listener = subprocess.Popen([sys.executable, "-c", listener_code, str(len(recorded))], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
+        # The player's writer keeps the last 1000 (the recorded QoS) and the listener is a plain
+        # rclpy node: play at twice the recorded pace, which it follows on a loaded machine too.
         play = subprocess.run([sys.executable, "-m", "fxtsmc_tools.bag", "play", str(bag), "--topics", "/joint_states",
-                               "--rate", "20", "--wait-for-subscribers", "30"], env=env, capture_output=True,
+                               "--rate", "2", "--wait-for-subscribers", "30"], env=env, capture_output=True,
                               text=True, timeout=300)
         assert play.returncode == 0, play.stderr
         out, err = listener.communicate(timeout=150)

@@ -142,6 +142,21 @@ def test_streamed_settling_time_across_batches():
         MetricsAccumulator(1).result()
 
 
+def test_one_sample_at_a_time_gives_the_floats_of_add(paper68_10khz):
+    """add_sample (a live run's path) against add with one-row batches: every metric equal."""
+    from fxtsmc_sim.metrics import MetricsAccumulator
+
+    tape = paper68_10khz
+    by_add, by_sample = MetricsAccumulator(3), MetricsAccumulator(3)
+    e = tape.e.copy()
+    e[5000, 1] = np.nan  # a NaN: neither path counts it outside the tolerance
+    for i in range(tape.t.size):
+        by_add.add(tape.t[i], e[i], tape.e_dot[i], tape.tau[i])
+        by_sample.add_sample(tape.t[i], e[i], tape.e_dot[i], tape.tau[i])
+    assert by_sample.result() == by_add.result()
+    assert by_sample.sample_count == by_add.sample_count == tape.t.size
+
+
 def test_another_controller_can_close_the_loop():
     from fxtsmc_controller.law import LawTerms
 

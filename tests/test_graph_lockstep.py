@@ -18,6 +18,7 @@ import rclpy
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -321,3 +322,34 @@ def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, r
         stop([process])
     log = (tmp_path / "plant_node.log").read_text()
     assert "torque zeroed by the watchdog (watchdog trips so far: 1)" in log
+
+
+def test_trajectory_sends_the_next_reference_ahead_and_again_on_a_repeated_tick(probe, ros_env, tmp_path):
+    """lead_s: each clock tick brings the reference one control period ahead; the tick's own
+    reference only when it was not sent ahead (first tick, a republished tick, a reset)."""
+    node, executor = probe
+    references = []
+    node.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, references.append, fx.STREAM_QOS)
+    clock_pub = node.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
+    process = start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
+                    "-p", f"time_grid_hz:={RATE_HZ}", "-p", f"lead_s:={1.0 / RATE_HZ}")
+    try:
+        assert spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1 and
+                          node.count_publishers(fx.TOPIC_REFERENCE) >= 1, 20.0)
+        spin_until(executor, lambda: False, SETTLE_S)
+        ms = 1_000_000
+        # tick -> the stamps it must bring, in order: first tick, next, republished, next, reset
+        for tick_ns, expected in ((0, [0, ms]), (ms, [2 * ms]), (ms, [ms, 2 * ms]), (2 * ms, [3 * ms]),
+                                  (0, [0, ms])):
+            before = len(references)
+            clock_pub.publish(fx.clock_msg(tick_ns))
+            assert spin_until(executor, lambda: len(references) >= before + len(expected), 10.0), tick_ns
+            spin_until(executor, lambda: False, 0.2)  # and nothing more
+            assert [fx.ns_from_stamp(m.header.stamp) for m in references[before:]] == expected, tick_ns
+        for msg in references:  # each the scenario's reference at its grid time, bit for bit
+            t_ns = fx.ns_from_stamp(msg.header.stamp)
+            sample = REFERENCE.sample(round(t_ns * RATE_HZ / 1e9) * (1.0 / RATE_HZ))
+            assert list(msg.points[0].positions) == sample.q_d.tolist()
+            assert list(msg.points[0].velocities) == sample.q_dot_d.tolist()
+    finally:
+        stop([process])

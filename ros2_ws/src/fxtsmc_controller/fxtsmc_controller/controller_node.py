@@ -29,7 +29,7 @@ from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS, Switching
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py.node_main import spin_node
 
-REFERENCE_BUFFER = 16  # references kept while their joint state is on its way
+REFERENCE_BUFFER = fx.REFERENCE_DEPTH  # references kept while their joint state is on its way
 WARN_PERIOD_S = 2.0
 
 
@@ -72,7 +72,7 @@ class ControllerNode(Node):
             Float64MultiArray, fx.TOPIC_DIAGNOSTICS, fx.STREAM_QOS)
         # subscriptions
         self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS)
-        self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.LOOP_QOS)
+        self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS)
 
     @staticmethod
     def _exact_model(joints):

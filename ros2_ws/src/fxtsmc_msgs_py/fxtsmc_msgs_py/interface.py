@@ -21,6 +21,7 @@ such messages can be decoded alone with `decode_blocks`.
 
 from __future__ import annotations
 
+import array
 from typing import NamedTuple
 
 import numpy as np
@@ -38,26 +39,26 @@ TOPIC_CLOCK = "/clock"
 TOPIC_PERTURBATION = "/perturbation"
 TOPIC_DIAGNOSTICS = "/fxtsmc_controller/diagnostics"
 
-# Reliable, volatile, keep-last, in two depths.
+
+def _keep_last(depth: int) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+# Reliable, volatile, keep-last, in three depths.
 # STREAM_QOS: every publisher, and subscribers that only watch (bag recorders, tests). In
 #   lockstep nothing is lost unless a watcher lags by more than STREAM_DEPTH messages
 #   (1 s of states at 1 kHz); a keep-last writer never blocks the loop.
 # LOOP_QOS: the subscriptions that close the loop (controller, trajectory, plant). Lockstep
-#   has one state, one reference and one command in flight, so depth 1 drops nothing; free-
+#   has one state, one clock tick and one command in flight, so depth 1 drops nothing; free-
 #   running, the newest message is the one to act on.
+# REFERENCE_QOS: the controller's /reference subscription. References are matched to states by
+#   stamp, and the trajectory node may send one ahead (lead_s), so two can be in flight.
 STREAM_DEPTH = 1000
-STREAM_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=STREAM_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-LOOP_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+REFERENCE_DEPTH = 16
+STREAM_QOS = _keep_last(STREAM_DEPTH)
+LOOP_QOS = _keep_last(1)
+REFERENCE_QOS = _keep_last(REFERENCE_DEPTH)
 
 # The controller's diagnostics, in this order; n-joint blocks and scalars (size 1).
 DIAGNOSTIC_BLOCKS = (
@@ -106,13 +107,27 @@ def clock_msg(t_ns: int) -> Clock:
 
 
 def _vector(name: str, value, n: int | None = None) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.ndim != 1 or (n is not None and array.size != n):
+    vector = np.asarray(value, dtype=float)
+    if vector.ndim != 1 or (n is not None and vector.size != n):
         expected = f"({n},)" if n is not None else "a flat list"
-        raise ValueError(f"{name}: expected shape {expected}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
-    return array
+        raise ValueError(f"{name}: expected shape {expected}, got {vector.shape}")
+    if not np.all(np.isfinite(vector)):
+        raise ValueError(f"{name}: every entry must be finite, got {vector.tolist()}")
+    return vector
+
+
+def _doubles(name: str, value, n: int | None = None) -> array.array:
+    """`value` as a message's float64 sequence: an array.array('d'), which the generated
+    setters store without checking each element (a list is checked value by value). Raises
+    _vector's ValueError for a wrong shape or a non-finite entry."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1 and (n is None or value.size == n):
+        values = value.tolist()
+    else:
+        values = _vector(name, value, n).tolist()
+    total = sum(values)
+    if total - total != 0.0:  # an inf or NaN (or an overflowing sum): the exact check decides
+        _vector(name, values, n)
+    return array.array("d", values)
 
 
 def _order(field: str, names, joints: tuple[str, ...]) -> np.ndarray:
@@ -133,12 +148,12 @@ def _order(field: str, names, joints: tuple[str, ...]) -> np.ndarray:
 def _field(name: str, values, n: int, order: np.ndarray | None) -> np.ndarray:
     """The field as a float array in `joints` order (order None: already in that order)."""
     if order is None and len(values) == n:  # the per-step case: one conversion, one check
-        array = np.array(values, dtype=float)
-        total = float(array.sum()) if array.ndim == 1 else np.nan
+        field = np.array(values, dtype=float)
+        total = float(field.sum()) if field.ndim == 1 else np.nan
         if total - total == 0.0:  # flat and all finite (else the exact check below names it)
-            return array
-    array = _vector(name, values, n)
-    return array if order is None else array[order]
+            return field
+    field = _vector(name, values, n)
+    return field if order is None else field[order]
 
 
 def _joint_order(field: str, names, joints: tuple[str, ...]) -> np.ndarray | None:
@@ -164,9 +179,9 @@ def joint_state_msg(joints, q, q_dot, effort, t_ns: int) -> JointState:
     msg = JointState()
     msg.header.stamp = stamp_from_ns(t_ns)
     msg.name = list(joints)
-    msg.position = _vector("position", q, n).tolist()
-    msg.velocity = _vector("velocity", q_dot, n).tolist()
-    msg.effort = _vector("effort", effort, n).tolist()
+    msg.position = _doubles("position", q, n)
+    msg.velocity = _doubles("velocity", q_dot, n)
+    msg.effort = _doubles("effort", effort, n)
     return msg
 
 
@@ -193,11 +208,11 @@ def command_msg(tau, answers_ns: int | None = None) -> Float64MultiArray:
     """One effort per joint. The layout's label records the stamp of the joint state this
     command answers ("effort@t_ns=..."), so a lockstep plant can tell a late answer from the
     one it waits for; ros2_control ignores the layout and reads only `data`."""
-    tau = _vector("command", tau)
+    data = _doubles("command", tau)
     label = COMMAND_LABEL if answers_ns is None else f"{COMMAND_LABEL}{_ANSWERS_TAG}{int(answers_ns)}"
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=tau.size, stride=tau.size)]
-    msg.data = tau.tolist()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=len(data), stride=len(data))]
+    msg.data = data
     return msg
 
 
@@ -232,9 +247,9 @@ def reference_msg(joints, q_d, q_dot_d, q_ddot_d, t_ns: int) -> JointTrajectory:
     msg.joint_names = list(joints)
     msg.points = [
         JointTrajectoryPoint(
-            positions=_vector("reference.positions", q_d, n).tolist(),
-            velocities=_vector("reference.velocities", q_dot_d, n).tolist(),
-            accelerations=_vector("reference.accelerations", q_ddot_d, n).tolist(),
+            positions=_doubles("reference.positions", q_d, n),
+            velocities=_doubles("reference.velocities", q_dot_d, n),
+            accelerations=_doubles("reference.accelerations", q_ddot_d, n),
             time_from_start=Duration(sec=0, nanosec=0),
         )
     ]
@@ -262,23 +277,39 @@ def reference_from_msg(msg: JointTrajectory, joints: tuple[str, ...]) -> Referen
 # ---------------------------------------------------------------- blocks (diagnostics, τ_p)
 
 
+_LAYOUTS: dict[tuple, list[MultiArrayDimension]] = {}  # (label, size) pairs -> their dims
+_MAX_LAYOUTS = 64
+
+
+def _layout(labels_sizes: tuple) -> list[MultiArrayDimension]:
+    """The dims of a block layout, built once per layout (a stream repeats its layout); the
+    objects are shared between messages, and no code here changes a message's dims."""
+    dims = _LAYOUTS.get(labels_sizes)
+    if dims is None:
+        if len(_LAYOUTS) >= _MAX_LAYOUTS:
+            _LAYOUTS.clear()
+        dims = _LAYOUTS[labels_sizes] = [
+            MultiArrayDimension(label=label, size=size, stride=size) for label, size in labels_sizes]
+    return list(dims)
+
+
 def blocks_msg(blocks: dict) -> Float64MultiArray:
     """Labelled blocks -> Float64MultiArray; scalars become blocks of size 1. Values may be
     non-finite (diagnostics report what happened)."""
     msg = Float64MultiArray()
-    data, dims = [], []
+    data, labels_sizes = [], []
     for label, value in blocks.items():
         if type(value) is float or type(value) is int:  # a scalar: a block of size 1
             values = [float(value)]
         else:
-            array = np.atleast_1d(np.asarray(value, dtype=float))
-            if array.ndim != 1:
-                raise ValueError(f"block {label!r}: expected a scalar or a flat list, got {array.shape}")
-            values = array.tolist()
-        dims.append(MultiArrayDimension(label=label, size=len(values), stride=len(values)))
+            values = np.atleast_1d(np.asarray(value, dtype=float))
+            if values.ndim != 1:
+                raise ValueError(f"block {label!r}: expected a scalar or a flat list, got {values.shape}")
+            values = values.tolist()
+        labels_sizes.append((label, len(values)))
         data.extend(values)
-    msg.layout.dim = dims
-    msg.data = data
+    msg.layout.dim = _layout(tuple(labels_sizes))
+    msg.data = array.array("d", data)
     return msg
 
 

@@ -1,10 +1,10 @@
 """The standard `main()` of the suite's nodes (the ros2/examples skeleton).
 
-The nodes spin rclpy's SingleThreadedExecutor. FXTSMC_EXECUTOR=events tries rclpy's C++
-EventsExecutor (rclpy.experimental) instead, spun with spin_once (its spin() did not dispatch
-here, rclpy 7.1.6): it skips the Python wait-set rebuild that is about half of every node's
-CPU in a lockstep run, but in our lockstep run it lost loop messages (the plant had to
-republish states), so it is not the default; see docs/performance.md.
+The nodes spin LoopExecutor (fxtsmc_msgs_py.loop_executor: rclpy's executor contract with a
+lighter spin). FXTSMC_EXECUTOR=single spins rclpy's SingleThreadedExecutor instead, and
+FXTSMC_EXECUTOR=events rclpy's C++ EventsExecutor (rclpy.experimental), spun with spin_once (its
+spin() did not dispatch here, rclpy 7.1.6); in our lockstep run that one lost loop messages
+(the plant had to republish states), see docs/performance.md.
 """
 
 from __future__ import annotations
@@ -15,15 +15,19 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
+from fxtsmc_msgs_py.loop_executor import LoopExecutor
+
+EXECUTORS = {"events": EventsExecutor, "loop": LoopExecutor, "single": SingleThreadedExecutor}
+DEFAULT_EXECUTOR = "loop"
 SPIN_TIMEOUT_S = 0.1  # wall; how often the loop looks at rclpy.ok() when nothing happens
 
 
 def make_executor():
-    """The executor the nodes spin: SingleThreadedExecutor unless FXTSMC_EXECUTOR=events."""
-    choice = os.environ.get("FXTSMC_EXECUTOR", "single")
-    if choice not in ("events", "single"):
-        raise ValueError(f"FXTSMC_EXECUTOR: expected 'events' or 'single', got {choice!r}")
-    return EventsExecutor() if choice == "events" else SingleThreadedExecutor()
+    """The executor the nodes spin: LoopExecutor, or the one FXTSMC_EXECUTOR names."""
+    choice = os.environ.get("FXTSMC_EXECUTOR", DEFAULT_EXECUTOR)
+    if choice not in EXECUTORS:
+        raise ValueError(f"FXTSMC_EXECUTOR: expected one of {sorted(EXECUTORS)}, got {choice!r}")
+    return EXECUTORS[choice]()
 
 
 def spin_node(node_class, args=None) -> None:

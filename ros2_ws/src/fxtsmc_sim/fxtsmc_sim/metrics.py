@@ -93,6 +93,26 @@ class MetricsAccumulator:
             self._settled_from = float(t[0])
         self.sample_count += t.size
 
+    def add_sample(self, t: float, e, e_dot, tau) -> None:
+        """One sample: t s, e, ė, τ (n,). The same floats as add() with one row (a one-row sum
+        is the square itself, a one-row max the |τ| itself), without add()'s per-call numpy work
+        on masks and stacks: the per-message path of a live run."""
+        t = float(t)
+        if RMSE_WINDOW_S[0] - _WINDOW_SLACK_S <= t <= RMSE_WINDOW_S[1] + _WINDOW_SLACK_S:
+            e_row, e_dot_row = np.asarray(e, dtype=float), np.asarray(e_dot, dtype=float)
+            self._square_sums["e"] += e_row * e_row
+            self._square_sums["e_dot"] += e_dot_row * e_dot_row
+            self._rmse_count += 1
+        for window, peak in self._peaks.items():
+            if window[0] - _WINDOW_SLACK_S <= t <= window[1] + _WINDOW_SLACK_S:
+                np.maximum(peak, np.abs(np.asarray(tau, dtype=float)), out=peak)
+                self._peak_counts[window] += 1
+        if any(abs(x) >= self.tolerance for x in np.asarray(e, dtype=float).tolist()):
+            self._settled_from = None  # this sample is outside: not settled (yet)
+        elif self._settled_from is None:
+            self._settled_from = t
+        self.sample_count += 1
+
     def result(self) -> TrackingMetrics:
         for window, count in ((RMSE_WINDOW_S, self._rmse_count), *self._peak_counts.items()):
             if count == 0:

@@ -71,6 +71,7 @@ class PlantNode(Node):
             damping=robot.damping, effort_limits=robot.effort_limits,
         )
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
+        self._tau_p, self._tau_p_step = None, None  # τ_p and the plant step it is for
         self._bad_commands = 0
         self._watchdog_trips = 0
         self._waiting_ns = None  # lockstep: stamp of the published state awaiting its answer
@@ -93,19 +94,25 @@ class PlantNode(Node):
     # ------------------------------------------------------------ helpers
 
     def _perturbation(self) -> np.ndarray | None:
-        return self._scenario.perturbation.torque(self._plant.time) if self._perturbation_on else None
+        """τ_p now; computed once per plant step (the state's message and the next step use it)."""
+        if not self._perturbation_on:
+            return None
+        if self._tau_p_step != self._plant.step_count:
+            self._tau_p, self._tau_p_step = self._scenario.perturbation.torque(self._plant.time), self._plant.step_count
+        return self._tau_p
 
     def _publish_state(self) -> None:
-        """/clock, /perturbation, /joint_states for the current sim time."""
+        """/joint_states (first: the controller waits for it), /clock, /perturbation for the
+        current sim time."""
         t_ns = fx.time_to_ns(self._plant.time)
         state = self._plant.state()
+        self._state_pub.publish(fx.joint_state_msg(
+            self._plant.joint_names, state.q, state.q_dot, self._plant.applied_torque, t_ns))
+        self._waiting_ns, self._published_at = t_ns, time.monotonic()
         tau_p = self._perturbation()
         self._clock_pub.publish(fx.clock_msg(t_ns))
         self._perturbation_pub.publish(
             fx.perturbation_msg(np.zeros(self._plant.n_joints) if tau_p is None else tau_p, t_ns))
-        self._state_pub.publish(fx.joint_state_msg(
-            self._plant.joint_names, state.q, state.q_dot, self._plant.applied_torque, t_ns))
-        self._waiting_ns, self._published_at = t_ns, time.monotonic()
 
     def _step(self) -> None:
         """One physics step with the held torque and τ_p(t)."""
@@ -186,6 +193,7 @@ class PlantNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
+        self._tau_p_step = None
         self._done, self._last_command_at, self._ticks = False, -np.inf, 0
         if self._started:
             self._publish_state()

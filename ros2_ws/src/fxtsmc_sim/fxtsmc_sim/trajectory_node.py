@@ -7,6 +7,12 @@ reference of each state by its stamp and lockstep runs stay exact.
 With `time_grid_hz` > 0 the stamp is snapped to the plant's physics grid before sampling:
 t = round(t_ns · f / 1e9) · (1/f), the same float the plant's clock `step · (1/f)` holds, so
 the reference is bit-identical to the in-process loop's `reference.sample(plant.time)`.
+
+With `lead_s` > 0 (bring-up sets one control period) each tick t also publishes the reference
+at t + lead_s, so the controller holds the next state's reference before that state exists and
+a lockstep step waits on two hops (plant -> controller -> plant), not three. The reference at t
+itself goes out only when it was not sent ahead: on the first tick, after a reset (time went
+back), when the clock ran past the lead, and again whenever the plant republishes a tick.
 """
 
 from __future__ import annotations
@@ -34,6 +40,10 @@ class TrajectoryNode(Node):
         # parameters
         scenario = get_scenario(self.declare_parameter("scenario", "paper68").value)
         self._time_grid_hz = float(self.declare_parameter("time_grid_hz", 0.0).value)
+        self._lead_ns = fx.time_to_ns(float(self.declare_parameter("lead_s", 0.0).value))
+        if self._lead_ns < 0:
+            raise ValueError(f"lead_s: must be >= 0, got {self._lead_ns / 1e9!r}")
+        self._last_tick_ns = self._ahead_ns = None  # the last clock tick; the last stamp sent ahead
         self._joints = scenario.robot.joint_names
         self._reference = scenario.reference
         # publishers
@@ -43,6 +53,17 @@ class TrajectoryNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         t_ns = fx.ns_from_stamp(msg.clock)
+        repeated = self._last_tick_ns is not None and t_ns <= self._last_tick_ns  # republished or reset
+        if repeated or self._ahead_ns != t_ns:
+            self._publish(t_ns)
+        if self._lead_ns:  # the stamp the plant will give that time (its grid, when it has one)
+            ahead_ns = t_ns + self._lead_ns
+            self._ahead_ns = fx.time_to_ns(sample_time_s(ahead_ns, self._time_grid_hz)) \
+                if self._time_grid_hz > 0.0 else ahead_ns
+            self._publish(self._ahead_ns)
+        self._last_tick_ns = t_ns
+
+    def _publish(self, t_ns: int) -> None:
         sample = self._reference.sample(sample_time_s(t_ns, self._time_grid_hz))
         self._reference_pub.publish(
             fx.reference_msg(self._joints, sample.q_d, sample.q_dot_d, sample.q_ddot_d, t_ns))

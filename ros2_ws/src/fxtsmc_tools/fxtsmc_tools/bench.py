@@ -13,9 +13,11 @@ files from similar loads.
     numpy calls a bit-exact evaluation of (4)-(9) cannot avoid, on preallocated (n,) arrays:
     tanh, log, exp for e and again for s, and the dot products e·e, ė·ė, s·s (9 calls).
 (c) The lockstep ROS graph (plant, trajectory, controller processes; per control step one
-    state to the controller, one clock tick to the trajectory node and its reference, one
-    command back) against a bare DDS ping-pong between two processes with the same executor
-    (one round trip per exchange).
+    state to the controller, one command back, and off that path a clock tick to the
+    trajectory node and the controller, the next step's reference, τ_p and diagnostics)
+    against a bare DDS ping-pong between two processes with the same executor (one round trip
+    per exchange); also per DDS delivery (one message reaching one subscriber: the graph makes
+    several per step, the ping-pong two per round trip), and 10 s of paper68 unrecorded.
 (d) The recorder on the lockstep graph: messages/s recorded against the graph's message rate
     (its 6 topics × steps / wall time), with the drop count and the wall time of 10 s of paper68
     at 1 kHz; then minutes of that traffic (fxtsmc_tools.traffic, sped up) with the recorder's
@@ -104,11 +106,17 @@ GRAPH_DURATION_S = 3.0  # lockstep at RATE_HZ: 3000 exchanges
 PINGPONG_COUNT = 3000
 
 
+def _nodes_executor() -> str:
+    from fxtsmc_msgs_py.node_main import DEFAULT_EXECUTOR
+
+    return os.environ.get("FXTSMC_EXECUTOR", DEFAULT_EXECUTOR)
+
+
 def _pingpong_round_trips_per_s(env: dict) -> float:
     from fxtsmc_tools.processes import ProcessGroup
 
     module = [sys.executable, "-m", "fxtsmc_tools.dds_pingpong"]
-    executor = ["--executor", env.get("FXTSMC_EXECUTOR", "single")]  # the nodes' executor
+    executor = ["--executor", _nodes_executor()]  # the nodes' executor
     with ProcessGroup(env) as group:
         group.start("pong", [*module, "pong", *executor])
         ping = subprocess.run([*module, "ping", "--count", str(PINGPONG_COUNT), *executor], env=env,
@@ -119,16 +127,20 @@ def _pingpong_round_trips_per_s(env: dict) -> float:
     return json.loads(ping.stdout)["round_trips_per_s"]
 
 
-def _lockstep_graph_steps_per_s() -> float:
-    from fxtsmc_tools.bringup import BringupPlan, run_bringup
+def _lockstep_graph(duration_s: float = GRAPH_DURATION_S) -> dict:
+    """An unrecorded lockstep run: steps/s and DDS deliveries per step."""
+    from fxtsmc_tools.bringup import RECORDED_TOPICS, BringupPlan, run_bringup
 
-    plan = BringupPlan(scenario="paper68", mode="lockstep", duration_s=GRAPH_DURATION_S,
+    plan = BringupPlan(scenario="paper68", mode="lockstep", duration_s=duration_s,
                        control_rate_hz=RATE_HZ, physics_rate_hz=RATE_HZ, bag_dir=None)
     code, result = run_bringup(plan)
     if code != 0:
         raise RuntimeError(f"bring-up failed: {result.get('error')}")
-    # From the plant's start to the last answered state (start-up and discovery excluded).
-    return result["steps"] / result["run_wall_time_s"]
+    # Every topic but /parameter_events carries one message per step to each subscriber.
+    per_step = [t for t in RECORDED_TOPICS if t != "/parameter_events"]
+    # Rate from the plant's start to the last answered state (start-up and discovery excluded).
+    return {"steps_per_s": result["steps"] / result["run_wall_time_s"], "run_wall_time_s": result["run_wall_time_s"],
+            "deliveries_per_step": sum(result["subscribers"][t] for t in per_step)}
 
 
 RECORDED_GRAPH_S = 10.0  # sim seconds of the real graph, recorded (the report needs 9.6 s)
@@ -168,6 +180,7 @@ def _recorder_section(env: dict, workdir: Path) -> dict:
         raise RuntimeError(f"recorded bring-up failed: {run.get('error')}")
     bag = open_bag(str(graph_bag))
     expected = {topic: run["steps"] + 1 for topic in TOPICS}  # states 0..N and an answer to each
+    expected["/reference"] += 1  # state 0's, then each a step ahead: one past the horizon
     counts = bag.counts
     graph = {  # published: states 0..N and an answer to each, on every topic; recorded: in the bag
         "messages_per_s": sum(expected.values()) / run["run_wall_time_s"],
@@ -299,21 +312,31 @@ def main() -> int:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
     os.environ.update(env)
-    pingpong, graph = [], []
+    pingpong, runs = [], []
     for _ in range(2):  # interleaved
         pingpong.append(_pingpong_round_trips_per_s(env))
-        graph.append(_lockstep_graph_steps_per_s())
-    pingpong, graph = statistics.median(pingpong), statistics.median(graph)
+        runs.append(_lockstep_graph())
+    pingpong = statistics.median(pingpong)
+    graph = statistics.median([run["steps_per_s"] for run in runs])
+    deliveries = runs[-1]["deliveries_per_step"]
     result["graph"] = {"lockstep_steps_per_s": graph, "sim_s_per_wall_s": graph / RATE_HZ,
                        "dds_pingpong_round_trips_per_s": pingpong, "ratio_vs_pingpong": graph / pingpong,
-                       "executor": os.environ.get("FXTSMC_EXECUTOR", "single")}
+                       "deliveries_per_step": deliveries,
+                       "deliveries_per_s": graph * deliveries, "pingpong_deliveries_per_s": 2 * pingpong,
+                       "deliveries_ratio_vs_pingpong": graph * deliveries / (2 * pingpong),
+                       "executor": _nodes_executor()}
     print(f"(c) lockstep ROS graph (3 processes, paper68, {RATE_HZ:g} Hz, {GRAPH_DURATION_S:g} s after "
-          "start-up), "
-          f"median of 2 interleaved rounds")
+          f"start-up, executor {_nodes_executor()}), median of 2 interleaved rounds")
     print(f"  lockstep graph                      {graph:10.0f} steps/s  "
           f"({graph / RATE_HZ:.2f} sim s per wall s)")
     print(f"  limit, bare DDS ping-pong (2 processes, same executor, {PINGPONG_COUNT} round trips) "
           f"{pingpong:.0f} round trips/s   ratio {graph / pingpong:.3f}")
+    print(f"  per DDS delivery (a message reaching one subscriber): the graph makes {deliveries} per step, "
+          f"{graph * deliveries:.0f}/s; the ping-pong 2 per round trip, {2 * pingpong:.0f}/s   "
+          f"ratio {graph * deliveries / (2 * pingpong):.3f}")
+    unrecorded = result["graph"]["ten_s_unrecorded"] = _lockstep_graph(RECORDED_GRAPH_S)
+    print(f"  {RECORDED_GRAPH_S:g} s of paper68 at {RATE_HZ:g} Hz through the graph, not recorded: "
+          f"{unrecorded['run_wall_time_s']:.1f} s wall (target < {RECORDED_GRAPH_S:g} s)")
     workdir = Path(tempfile.mkdtemp(prefix="fxtsmc-bench-"))
     try:
         recorder = _recorder_section(env, workdir)

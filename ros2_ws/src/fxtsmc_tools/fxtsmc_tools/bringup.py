@@ -19,6 +19,7 @@ from pathlib import Path
 FAILED_NODE_EXIT = 3  # a node died, the recorder failed, or the run stalled
 INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
 STALL_TIMEOUT_S = 60.0  # wall seconds without a new diagnostics message
+CHECK_PERIOD_S = 0.1  # wall; how often the run loop looks at the processes and the progress
 SETTLE_S = 1.0  # wall: seeing a publisher in the graph precedes its side of the match
 
 
@@ -54,7 +55,8 @@ def node_commands(plan: BringupPlan, params_file: Path) -> list[tuple[str, list[
 
     return [
         ("trajectory", [python, "-m", "fxtsmc_sim.trajectory_node",
-                        *ros_args(f"scenario:={plan.scenario}", f"time_grid_hz:={plan.physics_rate_hz}")]),
+                        *ros_args(f"scenario:={plan.scenario}", f"time_grid_hz:={plan.physics_rate_hz}",
+                                  f"lead_s:={1.0 / plan.control_rate_hz!r}")]),
         ("controller", [python, "-m", "fxtsmc_controller.controller_node",
                         "--ros-args", "--params-file", str(params_file),
                         *ros_args(f"law:={plan.law}", f"switching:={plan.switching}",
@@ -131,6 +133,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     from std_srvs.srv import Trigger
 
     from fxtsmc_msgs_py import interface as fx
+    from fxtsmc_msgs_py.loop_executor import watcher_executor
     from fxtsmc_sim.metrics import MetricsAccumulator
     from fxtsmc_sim.scenarios import get_scenario
     from fxtsmc_tools.processes import ProcessGroup
@@ -149,7 +152,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         if fx.time_to_ns(float(blocks["t"][0])) >= horizon_ns:
             state["final"] = True  # the answer to the state at the horizon: never applied
             return
-        accumulator.add(blocks["t"], blocks["e"], blocks["e_dot"], blocks["tau"])
+        accumulator.add_sample(blocks["t"][0], blocks["e"], blocks["e_dot"], blocks["tau"])
         state["steps"] += 1
         state["t"] = float(blocks["t"][0])
 
@@ -157,11 +160,13 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     node = Node("fxtsmc_bringup")
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
+    executor = watcher_executor()
+    executor.add_node(node)
     progress = _Progress(plan)
     exit_code, failure = 0, None
     started_at = running_since = time.monotonic()
     group = ProcessGroup(env)
-    parameters = None
+    parameters = subscribers = None
     try:
         if plan.bag_dir is not None:  # its log goes into the bag folder once it has finished
             recorder_log = tempfile.TemporaryFile()
@@ -172,24 +177,32 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         # recorder subscribes to every topic (so the bag misses nothing from t = 0).
         while not (start_client.service_is_ready() and node.count_publishers(fx.TOPIC_DIAGNOSTICS)
                    and (plan.bag_dir is None or _recorder_hears_everything(node))):
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
             if group.exited() or time.monotonic() - started_at > STALL_TIMEOUT_S:
                 raise RuntimeError("the nodes did not come up: " + (
                     ", ".join(f"{c.name} exited with {c.returncode}" for c in group.exited()) or "timed out"))
         parameters = _parameters_in_force(node, PARAMETER_NODES)
+        executor.add_node(node)  # the parameter calls spun it on rclpy's global executor
         settle_until = time.monotonic() + SETTLE_S
         while time.monotonic() < settle_until:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
+        # Who listens to each topic of the graph (this monitor and a recorder included): every
+        # topic carries one message per step, so their sum is the DDS deliveries per step.
+        subscribers = {topic: node.count_subscribers(topic) for topic in RECORDED_TOPICS}
         start_client.call_async(Trigger.Request())
         state["last_at"] = running_since = time.monotonic()
         # Done when the controller has answered the plant's last state, the one at the horizon.
+        checked_at = time.monotonic()
         while not state["final"]:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() - checked_at < CHECK_PERIOD_S:
+                continue
+            checked_at = time.monotonic()
             progress.show(state["t"], state["steps"])
             dead = group.exited()
             if dead:
                 raise RuntimeError(", ".join(f"{c.name} exited with {c.returncode}" for c in dead))
-            if time.monotonic() - state["last_at"] > STALL_TIMEOUT_S:
+            if checked_at - state["last_at"] > STALL_TIMEOUT_S:
                 raise RuntimeError(f"no progress for {STALL_TIMEOUT_S:g} s at t = {state['t']:.4f} s")
         progress.show(state["t"], state["steps"], final=True)
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C: rclpy's SIGINT handler may
@@ -220,7 +233,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     result = {
         "scenario": plan.scenario, "mode": plan.mode,
         "control_rate_hz": plan.control_rate_hz, "physics_rate_hz": plan.physics_rate_hz,
-        "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes,
+        "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes, "subscribers": subscribers,
         "bag": None if plan.bag_dir is None else str(plan.bag_dir),
         **state["counters"], "wall_time_s": wall, "run_wall_time_s": running,
         "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / wall,

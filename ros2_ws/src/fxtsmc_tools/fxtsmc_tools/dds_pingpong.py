@@ -5,9 +5,9 @@
 
 Messages are std_msgs/Float64MultiArray with one value per joint, as the effort commands; QoS
 reliable, depth 1, as a lockstep exchange needs. Each side spins the executor the nodes spin
-(`--executor single`, rclpy's SingleThreadedExecutor, the default as in
-fxtsmc_msgs_py.node_main; `events` for rclpy's C++ EventsExecutor, spun with spin_once), so
-the figure is what rclpy over this RMW can do per exchange with that executor.
+(`--executor loop`, fxtsmc_msgs_py's LoopExecutor, the default as in fxtsmc_msgs_py.node_main;
+`single` for rclpy's SingleThreadedExecutor, `events` for its C++ EventsExecutor, spun with
+spin_once), so the figure is what rclpy over this RMW can do per exchange with that executor.
 """
 
 from __future__ import annotations
@@ -18,17 +18,15 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.experimental import EventsExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
+from fxtsmc_msgs_py.node_main import DEFAULT_EXECUTOR, EXECUTORS
+
 PING, PONG = "/fxtsmc_ping", "/fxtsmc_pong"
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-
-
-EXECUTORS = {"events": EventsExecutor, "single": SingleThreadedExecutor}
 
 
 def pong(executor_name: str) -> int:
@@ -87,8 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("role", choices=("ping", "pong"))
     parser.add_argument("--count", type=int, default=2000)
     parser.add_argument("--values", type=int, default=3, help="doubles per message (default 3)")
-    parser.add_argument("--executor", choices=tuple(EXECUTORS), default="single",
-                        help="rclpy executor on both sides (default single, as the nodes)")
+    parser.add_argument("--executor", choices=tuple(EXECUTORS), default=DEFAULT_EXECUTOR,
+                        help=f"executor on both sides (default {DEFAULT_EXECUTOR}, as the nodes)")
     parser.add_argument("--timeout", type=float, default=60.0, help="give up after S seconds")
     args = parser.parse_args(argv)
     rclpy.init()

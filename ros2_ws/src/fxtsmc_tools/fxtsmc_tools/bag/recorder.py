@@ -16,9 +16,9 @@ import time
 from dataclasses import dataclass
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from fxtsmc_msgs_py.loop_executor import watcher_executor
 from fxtsmc_tools.bag import layout, ros
 from fxtsmc_tools.bag.storage import CHUNK_BYTES, BagWriter, TopicInfo
 
@@ -64,7 +64,7 @@ def record(folder: str, selection: TopicSelection, *, polling_interval_s: float 
     try:
         ros.init_without_signal_handlers()
         node = RecorderNode(writer, selection, polling_interval_s)
-        executor = SingleThreadedExecutor()
+        executor = watcher_executor()
         executor.add_node(node)
         try:
             while not stop.is_set():
