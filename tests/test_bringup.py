@@ -112,13 +112,12 @@ def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
     for key in METRIC_KEYS:
         assert result[key] == live[key], key
     # Every topic of the graph: states 0..10 000 and an answer to each (the answer to the
-    # horizon state is recorded, never applied, and left out of the metrics); the reference of
-    # state 0, then each one a control period ahead of its state (lead_s), so one more.
+    # horizon state is recorded, never applied, and left out of the metrics); the references are
+    # sent a step ahead, but none past the horizon, so one per state.
     counts = result["message_counts"]
-    for topic in ("/fxtsmc_controller/diagnostics", "/effort_controller/commands", "/joint_states",
+    for topic in ("/fxtsmc_controller/diagnostics", "/effort_controller/commands", "/joint_states", "/reference",
                   "/clock", "/perturbation"):
         assert counts[topic] == 10_001, topic
-    assert counts["/reference"] == 10_002
     assert "/parameter_events" in counts
     parameters = yaml.safe_load((bag / "parameters.yaml").read_text())
     assert parameters["fxtsmc_controller"]["ros__parameters"]["k_s"] == [200.0, 100.0, 35.0]

@@ -84,7 +84,9 @@ def call(executor, client, request, timeout_s: float = 20.0):
     return future.result()
 
 
-def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path):
+@pytest.mark.parametrize("physics_rate_hz, lead_s", [(RATE_HZ, 0.0), (10 * RATE_HZ, 1.0 / RATE_HZ)],
+                         ids=["physics-1kHz", "physics-10kHz-reference-ahead"])
+def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path, physics_rate_hz, lead_s):
     node, executor = probe
     states, diagnostics = {}, {}
     diagnostics_sub = node.create_subscription(
@@ -98,9 +100,9 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path)
                                "--params-file", str(PAPER_YAML)))
         # time_grid_hz = physics rate: the reference is sampled at step·(1/f), as in-process.
         processes.append(start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
-                               "-p", f"time_grid_hz:={rate}"))
+                               "-p", f"time_grid_hz:={physics_rate_hz}", "-p", f"lead_s:={lead_s}"))
         processes.append(start("fxtsmc_sim.plant_node", ros_env, tmp_path,
-                               "-p", "scenario:=paper68", "-p", f"physics_rate_hz:={rate}",
+                               "-p", "scenario:=paper68", "-p", f"physics_rate_hz:={physics_rate_hz}",
                                "-p", f"control_rate_hz:={rate}", "-p", f"duration_s:={DURATION_S}",
                                "-p", "autostart:=false"))
         states_sub = node.create_subscription(JointState, fx.TOPIC_JOINT_STATES,
@@ -120,14 +122,14 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path)
     finally:
         stop(processes)
     tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=RATE_HZ,
-                           physics_rate_hz=RATE_HZ, duration_s=DURATION_S)
+                           physics_rate_hz=physics_rate_hz, duration_s=DURATION_S)
     stamps = [fx.time_to_ns(k / RATE_HZ) for k in range(tape.t.size + 1)]
     assert sorted(states) == stamps  # every state once (a republished one keeps its stamp)
     graph = [fx.joint_state_from_msg(states[ns], JOINTS) for ns in stamps]
     q = np.array([sample.q for sample in graph[:-1]])
     q_dot = np.array([sample.q_dot for sample in graph[:-1]])
     effort = np.array([sample.effort for sample in graph[1:]])  # τ applied over step k
-    print(f"\nlockstep {DURATION_S} s at {RATE_HZ:g} Hz in {wall_s:.2f} s wall (start-up included); max |Δq| = "
+    print(f"\nlockstep {DURATION_S} s at {RATE_HZ:g} Hz (physics {physics_rate_hz:g} Hz) in {wall_s:.2f} s wall (start-up included); max |Δq| = "
           f"{np.max(np.abs(q - tape.q)):.3g} rad, max |Δq̇| = {np.max(np.abs(q_dot - tape.q_dot)):.3g} rad/s")
     # The same float operations in the same order: bit for bit.
     assert np.array_equal(q, tape.q) and np.array_equal(q_dot, tape.q_dot)
@@ -325,14 +327,15 @@ def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, r
 
 
 def test_trajectory_sends_the_next_reference_ahead_and_again_on_a_repeated_tick(probe, ros_env, tmp_path):
-    """lead_s: each clock tick brings the reference one control period ahead; the tick's own
-    reference only when it was not sent ahead (first tick, a republished tick, a reset)."""
+    """lead_s: each clock tick brings the reference one control period ahead (none past
+    horizon_s); the tick's own reference only when it was not sent ahead (first tick, a
+    republished tick, a reset)."""
     node, executor = probe
     references = []
     node.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, references.append, fx.STREAM_QOS)
     clock_pub = node.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
     process = start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
-                    "-p", f"time_grid_hz:={RATE_HZ}", "-p", f"lead_s:={1.0 / RATE_HZ}")
+                    "-p", f"time_grid_hz:={RATE_HZ}", "-p", f"lead_s:={1.0 / RATE_HZ}", "-p", "horizon_s:=0.003")
     try:
         assert spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1 and
                           node.count_publishers(fx.TOPIC_REFERENCE) >= 1, 20.0)
@@ -340,7 +343,7 @@ def test_trajectory_sends_the_next_reference_ahead_and_again_on_a_repeated_tick(
         ms = 1_000_000
         # tick -> the stamps it must bring, in order: first tick, next, republished, next, reset
         for tick_ns, expected in ((0, [0, ms]), (ms, [2 * ms]), (ms, [ms, 2 * ms]), (2 * ms, [3 * ms]),
-                                  (0, [0, ms])):
+                                  (3 * ms, []), (0, [0, ms])):  # nothing ahead past horizon_s = 3 ms
             before = len(references)
             clock_pub.publish(fx.clock_msg(tick_ns))
             assert spin_until(executor, lambda: len(references) >= before + len(expected), 10.0), tick_ns

@@ -133,3 +133,28 @@ def test_an_async_callback_is_refused_with_a_reason(spun):
     node.create_timer(0.01, tick)
     with pytest.raises(TypeError, match="async callback"):
         spin_until(executor, lambda: False, 5.0)
+
+
+def test_an_error_from_a_call_the_shutdown_cut_short_is_a_shutdown(spun, context):
+    """Ctrl-C shuts the context down under whatever rclpy call is running; what that call then
+    raises is the shutdown, not a failure of the node."""
+    node, executor = spun("loop_executor_cut_short")
+
+    def shut_down_mid_call():
+        rclpy.shutdown(context=context)
+        raise RuntimeError("a call on a context that went away")
+
+    node.create_timer(0.01, shut_down_mid_call)
+    with pytest.raises(ExternalShutdownException):
+        spin_until(executor, lambda: False, 5.0)
+
+
+def test_an_error_of_a_callback_on_a_live_context_propagates(spun):
+    node, executor = spun("loop_executor_error")
+
+    def fail():
+        raise RuntimeError("the node's own bug")
+
+    node.create_timer(0.01, fail)
+    with pytest.raises(RuntimeError, match="own bug"):
+        spin_until(executor, lambda: False, 5.0)

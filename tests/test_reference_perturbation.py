@@ -66,3 +66,16 @@ def test_seeded_perturbation_is_repeatable_and_bounded():
 def test_perturbation_rejects_negative_amplitude():
     with pytest.raises(ValueError, match="amplitude"):
         SmoothPerturbation.seeded([-1.0], seed=0)
+
+
+def test_a_perturbation_table_from_any_step_holds_the_per_step_floats():
+    """The plant node takes τ_p in chunks: a table from step k0 is torque(k · h) for each k, bit
+    for bit, and the matching slice of a table from step 0."""
+    from fxtsmc_sim.closed_loop import perturbation_table
+
+    h, k0, n = 1e-4, 98_765, 1000
+    chunk = perturbation_table(PAPER_PERTURBATION, n, h, first_step=k0)
+    assert chunk.shape == (n, 3)
+    for k in (k0, k0 + 1, k0 + 517, k0 + n - 1):
+        assert chunk[k - k0].tolist() == PAPER_PERTURBATION.torque(k * h).tolist()
+    assert np.array_equal(chunk, perturbation_table(PAPER_PERTURBATION, k0 + n, h)[k0:])

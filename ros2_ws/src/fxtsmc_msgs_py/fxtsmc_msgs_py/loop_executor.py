@@ -110,13 +110,18 @@ class LoopExecutor(Executor):
             wait_set, entities = self._wait_set(with_events)
         if with_events:
             self._events_at = now
-        wait_set.wait(timeout_ns)
-        if self._is_shutdown:
-            return
-        if not self._context.ok():
-            raise ExternalShutdownException()
-        self._dispatch(entities, wait_set, with_events)
-        self._run_tasks()
+        try:
+            wait_set.wait(timeout_ns)
+            if self._is_shutdown:
+                return
+            if not self._context.ok():
+                raise ExternalShutdownException()
+            self._dispatch(entities, wait_set, with_events)
+            self._run_tasks()
+        except Exception as error:
+            if isinstance(error, ExternalShutdownException) or self._context.ok():
+                raise
+            raise ExternalShutdownException() from error  # the context went down under a call
         self._woke_at = time.monotonic()
 
     def spin_once_until_future_complete(self, future, timeout_sec=None) -> None:

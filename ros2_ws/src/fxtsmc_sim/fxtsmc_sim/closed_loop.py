@@ -69,8 +69,9 @@ def physics_steps_per_control_step(control_rate_hz: float, physics_rate_hz: floa
     return int(round(ratio))
 
 
-def perturbation_table(perturbation, n_steps: int, time_step: float) -> np.ndarray:
-    """τ_p at the plant times k · time_step, k = 0 .. n_steps − 1, shape (n_steps, n), N·m.
+def perturbation_table(perturbation, n_steps: int, time_step: float, first_step: int = 0) -> np.ndarray:
+    """τ_p at the plant times k · time_step, k = first_step .. first_step + n_steps − 1, shape
+    (n_steps, n), N·m.
 
     One vectorised call of `perturbation.torque` on the column of times where it broadcasts
     (SmoothPerturbation does); the same floats as calling it at each plant.time (the times are
@@ -78,13 +79,13 @@ def perturbation_table(perturbation, n_steps: int, time_step: float) -> np.ndarr
     checked bit for bit over 10 s at 1 kHz and 10 kHz, docs/performance.md). Any other
     perturbation is called step by step.
     """
-    times = np.arange(n_steps) * time_step
+    times = np.arange(first_step, first_step + n_steps) * time_step  # the products k · time_step
     try:
         table = np.asarray(perturbation.torque(times[:, None, None]), dtype=float)
     except (TypeError, ValueError):
         table = None
     if table is None or table.ndim != 2 or table.shape[0] != n_steps:
-        table = np.array([perturbation.torque(k * time_step) for k in range(n_steps)])
+        table = np.array([perturbation.torque(k * time_step) for k in range(first_step, first_step + n_steps)])
     return table
 
 

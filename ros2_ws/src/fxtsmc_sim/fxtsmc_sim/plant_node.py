@@ -33,13 +33,14 @@ from std_srvs.srv import Trigger
 
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py.node_main import spin_node
-from fxtsmc_sim.closed_loop import physics_steps_per_control_step
+from fxtsmc_sim.closed_loop import perturbation_table, physics_steps_per_control_step
 from fxtsmc_sim.plant import PyBulletPlant
 from fxtsmc_sim.scenarios import get_scenario
 
 HANDSHAKE_PERIOD_S = 0.01  # wall; how often the plant checks matching and answer timeouts
 WARN_PERIOD_S = 2.0
 MODES = ("lockstep", "free")
+PERTURBATION_CHUNK_STEPS = 1000  # τ_p computed for this many plant steps at a time
 
 
 class PlantNode(Node):
@@ -71,7 +72,7 @@ class PlantNode(Node):
             damping=robot.damping, effort_limits=robot.effort_limits,
         )
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
-        self._tau_p, self._tau_p_step = None, None  # τ_p and the plant step it is for
+        self._tau_p_first, self._tau_p_table = 0, np.empty((0, robot.n_joints))  # τ_p from that step on
         self._bad_commands = 0
         self._watchdog_trips = 0
         self._waiting_ns = None  # lockstep: stamp of the published state awaiting its answer
@@ -94,12 +95,15 @@ class PlantNode(Node):
     # ------------------------------------------------------------ helpers
 
     def _perturbation(self) -> np.ndarray | None:
-        """τ_p now; computed once per plant step (the state's message and the next step use it)."""
+        """τ_p now, from a table of the next PERTURBATION_CHUNK_STEPS plant steps (one vectorised
+        call, the floats of torque(plant.time) at each step, as the in-process loop uses)."""
         if not self._perturbation_on:
             return None
-        if self._tau_p_step != self._plant.step_count:
-            self._tau_p, self._tau_p_step = self._scenario.perturbation.torque(self._plant.time), self._plant.step_count
-        return self._tau_p
+        k = self._plant.step_count
+        if not 0 <= k - self._tau_p_first < len(self._tau_p_table):
+            self._tau_p_first, self._tau_p_table = k, perturbation_table(
+                self._scenario.perturbation, PERTURBATION_CHUNK_STEPS, self._plant.time_step, first_step=k)
+        return self._tau_p_table[k - self._tau_p_first]
 
     def _publish_state(self) -> None:
         """/joint_states (first: the controller waits for it), /clock, /perturbation for the
@@ -193,7 +197,6 @@ class PlantNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
-        self._tau_p_step = None
         self._done, self._last_command_at, self._ticks = False, -np.inf, 0
         if self._started:
             self._publish_state()

@@ -1,8 +1,8 @@
 """Node `fxtsmc_trajectory`: the scenario's reference q_d, q̇_d, q̈_d on /reference.
 
 Driven by /clock, not by a timer: for every clock tick t (the plant publishes one with each
-joint state) it publishes the reference at exactly t, stamped t, so the controller finds the
-reference of each state by its stamp and lockstep runs stay exact.
+joint state) it publishes the reference at exactly t, stamped t (or the next one, see lead_s),
+so the controller finds the reference of each state by its stamp and lockstep runs stay exact.
 
 With `time_grid_hz` > 0 the stamp is snapped to the plant's physics grid before sampling:
 t = round(t_ns · f / 1e9) · (1/f), the same float the plant's clock `step · (1/f)` holds, so
@@ -13,6 +13,8 @@ at t + lead_s, so the controller holds the next state's reference before that st
 a lockstep step waits on two hops (plant -> controller -> plant), not three. The reference at t
 itself goes out only when it was not sent ahead: on the first tick, after a reset (time went
 back), when the clock ran past the lead, and again whenever the plant republishes a tick.
+With `horizon_s` > 0 (bring-up sets the run's duration) nothing is sent ahead past it, so a
+run's bag holds exactly one reference per state.
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ class TrajectoryNode(Node):
         self._lead_ns = fx.time_to_ns(float(self.declare_parameter("lead_s", 0.0).value))
         if self._lead_ns < 0:
             raise ValueError(f"lead_s: must be >= 0, got {self._lead_ns / 1e9!r}")
+        horizon_s = float(self.declare_parameter("horizon_s", 0.0).value)
+        self._horizon_ns = fx.time_to_ns(horizon_s) + self._lead_ns // 2 if horizon_s > 0.0 else None
         self._last_tick_ns = self._ahead_ns = None  # the last clock tick; the last stamp sent ahead
         self._joints = scenario.robot.joint_names
         self._reference = scenario.reference
@@ -58,9 +62,11 @@ class TrajectoryNode(Node):
             self._publish(t_ns)
         if self._lead_ns:  # the stamp the plant will give that time (its grid, when it has one)
             ahead_ns = t_ns + self._lead_ns
-            self._ahead_ns = fx.time_to_ns(sample_time_s(ahead_ns, self._time_grid_hz)) \
-                if self._time_grid_hz > 0.0 else ahead_ns
-            self._publish(self._ahead_ns)
+            if self._time_grid_hz > 0.0:
+                ahead_ns = fx.time_to_ns(sample_time_s(ahead_ns, self._time_grid_hz))
+            if self._horizon_ns is None or ahead_ns <= self._horizon_ns:
+                self._ahead_ns = ahead_ns
+                self._publish(ahead_ns)
         self._last_tick_ns = t_ns
 
     def _publish(self, t_ns: int) -> None:

@@ -180,7 +180,6 @@ def _recorder_section(env: dict, workdir: Path) -> dict:
         raise RuntimeError(f"recorded bring-up failed: {run.get('error')}")
     bag = open_bag(str(graph_bag))
     expected = {topic: run["steps"] + 1 for topic in TOPICS}  # states 0..N and an answer to each
-    expected["/reference"] += 1  # state 0's, then each a step ahead: one past the horizon
     counts = bag.counts
     graph = {  # published: states 0..N and an answer to each, on every topic; recorded: in the bag
         "messages_per_s": sum(expected.values()) / run["run_wall_time_s"],

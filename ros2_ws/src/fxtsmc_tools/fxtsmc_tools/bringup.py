@@ -56,7 +56,7 @@ def node_commands(plan: BringupPlan, params_file: Path) -> list[tuple[str, list[
     return [
         ("trajectory", [python, "-m", "fxtsmc_sim.trajectory_node",
                         *ros_args(f"scenario:={plan.scenario}", f"time_grid_hz:={plan.physics_rate_hz}",
-                                  f"lead_s:={1.0 / plan.control_rate_hz!r}")]),
+                                  f"lead_s:={1.0 / plan.control_rate_hz!r}", f"horizon_s:={plan.duration_s!r}")]),
         ("controller", [python, "-m", "fxtsmc_controller.controller_node",
                         "--ros-args", "--params-file", str(params_file),
                         *ros_args(f"law:={plan.law}", f"switching:={plan.switching}",
@@ -208,7 +208,10 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C: rclpy's SIGINT handler may
         exit_code, failure = INTERRUPTED_EXIT, "interrupted"  # shut the context down mid-spin
     except RuntimeError as error:
-        exit_code, failure = FAILED_NODE_EXIT, str(error)
+        if rclpy.ok():
+            exit_code, failure = FAILED_NODE_EXIT, str(error)
+        else:  # Ctrl-C shut the context down under an rclpy call in flight (seen once: a pybind
+            exit_code, failure = INTERRUPTED_EXIT, "interrupted"  # cast error): an interruption
     finally:
         wall, running = time.monotonic() - started_at, time.monotonic() - running_since
         codes = group.stop([name for name, _ in node_commands(plan, Path())])

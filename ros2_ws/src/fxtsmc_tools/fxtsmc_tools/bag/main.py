@@ -116,7 +116,8 @@ def add_command(commands) -> None:
                       help="Sleep this long after creating publishers, before playing.")
     play.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
                       help="(fxtsmc extension) Before the delay, wait up to S seconds until "
-                           "every played topic has a matched subscription.")
+                           "every played topic has a matched subscription, then 0.5 s for the "
+                           "subscriptions to match back.")
     play.set_defaults(handler=_guarded(_play))
 
     info = verbs.add_parser("info", help="Print information about a bag to the screen",

@@ -22,6 +22,7 @@ from fxtsmc_tools.bag.storage import Bag, BagError, BagMessage
 
 DEFAULT_CLOCK_HZ = 40.0  # rosbag2's --clock without a value
 ACK_TIMEOUT_S = 1.0  # at the end, wait this long at most for reliable subscribers' acks
+MATCH_SETTLE_S = 0.5  # after --wait-for-subscribers sees them: the subscribers' side of the match
 _NS = 1_000_000_000
 
 
@@ -96,11 +97,17 @@ def _wait_for_acks(publishers: dict, timeout_s: float) -> None:
 
 
 def _wait_for_subscribers(publishers: dict, timeout_s: float, stop) -> None:
-    """Until every publisher has a matched subscription, or `timeout_s` passes."""
+    """Until every publisher has a matched subscription, or `timeout_s` passes; then
+    MATCH_SETTLE_S more, since a publisher sees a subscription before the subscription has
+    matched it back, and a reliable reader drops what comes from a writer it has not matched
+    (without it the replay test's listener once missed the first 35 messages)."""
+    if timeout_s <= 0.0:
+        return
     deadline = time.monotonic() + timeout_s
     while any(p.get_subscription_count() == 0 for p in publishers.values()) and \
             time.monotonic() < deadline and not stop.wait(0.02):
         pass
+    stop.wait(MATCH_SETTLE_S)
 
 
 def _clock_publisher(node: Node):
