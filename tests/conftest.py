@@ -3,6 +3,7 @@ their own, so parallel test runs do not hear each other."""
 
 import itertools
 import os
+import subprocess
 
 import pytest
 
@@ -13,6 +14,16 @@ def fresh_domain_id() -> int:
     """A ROS_DOMAIN_ID in 1..100 for this test process (FXTSMC_TEST_DOMAIN_BASE pins the base)."""
     base = int(os.environ.get("FXTSMC_TEST_DOMAIN_BASE", os.getpid()))
     return 1 + (base + next(_domains)) % 100
+
+
+def terminate(process: subprocess.Popen, timeout_s: float) -> None:
+    """SIGTERM, then SIGKILL if the process has not exited within timeout_s."""
+    process.terminate()
+    try:
+        process.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
 
 
 @pytest.fixture

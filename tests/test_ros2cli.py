@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import terminate
 from fxtsmc_tools.ros2cli.param import parameters_from_file
 from fxtsmc_tools.ros2cli.topic import RateMeter, message_to_csv, message_to_yaml
 
@@ -43,12 +44,7 @@ def demo_node(ros_env):
         assert ready.returncode == 0, (ready.stdout, ready.stderr)
         yield ros_env
     finally:
-        process.terminate()
-        try:
-            process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        terminate(process, 5)
 
 
 # --- pure helpers, no ROS graph -------------------------------------------------------------

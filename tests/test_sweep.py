@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import terminate
 from fxtsmc_sim.scenarios import get_scenario
 from fxtsmc_tools.sweep import RunSpec, SweepError, SweepSettings, build_sweep, parse_grid, run_spec
 
@@ -174,12 +175,7 @@ def test_an_existing_dask_cluster_gives_the_same_table(local_sweep, tmp_path):
     finally:
         for process in (worker, scheduler):
             if process is not None:
-                process.terminate()
-                try:
-                    process.wait(timeout=30)
-                except subprocess.TimeoutExpired:
-                    process.kill()
-                    process.wait()
+                terminate(process, 30)
 
 
 @pytest.mark.parametrize("args, message", [
