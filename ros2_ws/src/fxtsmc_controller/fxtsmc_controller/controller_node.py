@@ -27,6 +27,7 @@ from fxtsmc_controller.parameters import (
 )
 from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS, Switching
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 
 REFERENCE_BUFFER = fx.REFERENCE_DEPTH  # references kept while their joint state is on its way
@@ -71,8 +72,8 @@ class ControllerNode(Node):
         self._diagnostics_pub = self.create_publisher(
             Float64MultiArray, fx.TOPIC_DIAGNOSTICS, fx.STREAM_QOS)
         # subscriptions
-        self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS)
-        self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS)
+        self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS, raw=True)
+        self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS, raw=True)
 
     @staticmethod
     def _exact_model(joints):
@@ -134,18 +135,18 @@ class ControllerNode(Node):
         self._next = (gains, limit, self._check_theorem(gains), law, built)
         return SetParametersResult(successful=True)
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, raw: bytes) -> None:
         try:
-            self._pending_state = fx.joint_state_from_msg(msg, self._joints)
+            self._pending_state = wire.joint_state_from_bytes(raw, self._joints)
         except ValueError as error:
             self._counters["bad_joint_states"] += 1
             self.get_logger().warning(f"joint state refused: {error}", throttle_duration_sec=WARN_PERIOD_S)
             return
         self._try_step()
 
-    def _on_reference(self, msg: JointTrajectory) -> None:
+    def _on_reference(self, raw: bytes) -> None:
         try:
-            reference = fx.reference_from_msg(msg, self._joints)
+            reference = wire.reference_from_bytes(raw, self._joints)
         except ValueError as error:
             self._counters["bad_references"] += 1
             self.get_logger().warning(f"reference refused: {error}", throttle_duration_sec=WARN_PERIOD_S)
@@ -176,9 +177,9 @@ class ControllerNode(Node):
             self.get_logger().error(f"non-finite torque {terms.tau.tolist()}; no command",
                                     throttle_duration_sec=WARN_PERIOD_S)
             return
-        self._command_pub.publish(fx.command_msg(terms.tau, answers_ns=state.t_ns))
+        self._command_pub.publish(wire.command_bytes(terms.tau, answers_ns=state.t_ns))
         self._counters["commands"] += 1
-        self._diagnostics_pub.publish(fx.diagnostics_msg(
+        self._diagnostics_pub.publish(wire.diagnostics_bytes(
             t=state.t_ns / 1e9, e=terms.e, e_dot=terms.e_dot, s=terms.s, tau=terms.tau, k=terms.k,
             theorem_ok=float(self._theorem_ok), law=float(LAW_NAMES.index(self._law_choice[0])),
             switching=float(SWITCHING_VARIANTS.index(self._law_choice[1].variant)), **self._counters,

@@ -76,6 +76,7 @@ DIAGNOSTIC_BLOCKS = (
     "bad_references",  # references refused so far
     "gain_updates",  # gain sets applied so far
 )
+DIAGNOSTIC_JOINT_BLOCKS = ("e", "e_dot", "s", "tau")  # one entry per joint; the others are scalars
 
 COMMAND_LABEL = "effort"
 _ANSWERS_TAG = "@t_ns="  # command label "effort@t_ns=<stamp>": the joint state it answers
@@ -209,24 +210,33 @@ def command_msg(tau, answers_ns: int | None = None) -> Float64MultiArray:
     command answers ("effort@t_ns=..."), so a lockstep plant can tell a late answer from the
     one it waits for; ros2_control ignores the layout and reads only `data`."""
     data = _doubles("command", tau)
-    label = COMMAND_LABEL if answers_ns is None else f"{COMMAND_LABEL}{_ANSWERS_TAG}{int(answers_ns)}"
+    label = command_label(answers_ns)
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=label, size=len(data), stride=len(data))]
     msg.data = data
     return msg
 
 
+def command_label(answers_ns: int | None) -> str:
+    """"effort", or "effort@t_ns=<stamp>" for a command answering the state stamped answers_ns."""
+    return COMMAND_LABEL if answers_ns is None else f"{COMMAND_LABEL}{_ANSWERS_TAG}{int(answers_ns)}"
+
+
+def answers_ns_from_label(label: str) -> int | None:
+    """The stamp a command's label says it answers (None: no stamp); ValueError if unreadable."""
+    if _ANSWERS_TAG not in label:
+        return None
+    try:
+        return int(label.split(_ANSWERS_TAG, 1)[1])
+    except ValueError:
+        raise ValueError(f"command: unreadable label {label!r}") from None
+
+
 def command_from_msg(msg: Float64MultiArray, n: int) -> tuple[np.ndarray, int | None]:
     """(τ (n,) N·m, stamp in ns of the joint state it answers or None). ValueError for a wrong
     length or a non-finite entry."""
     tau = _vector("command", msg.data, n)
-    answers_ns = None
-    if len(msg.layout.dim) and _ANSWERS_TAG in msg.layout.dim[0].label:
-        try:
-            answers_ns = int(msg.layout.dim[0].label.split(_ANSWERS_TAG, 1)[1])
-        except ValueError:
-            raise ValueError(f"command: unreadable label {msg.layout.dim[0].label!r}") from None
-    return tau, answers_ns
+    return tau, answers_ns_from_label(msg.layout.dim[0].label) if len(msg.layout.dim) else None
 
 
 # ---------------------------------------------------------------- /reference
@@ -296,7 +306,19 @@ def _layout(labels_sizes: tuple) -> list[MultiArrayDimension]:
 def blocks_msg(blocks: dict) -> Float64MultiArray:
     """Labelled blocks -> Float64MultiArray; scalars become blocks of size 1. Values may be
     non-finite (diagnostics report what happened)."""
+    return blocks_msg_from_data(*blocks_data(blocks))
+
+
+def blocks_msg_from_data(labels_sizes: tuple, data: list[float]) -> Float64MultiArray:
+    """The Float64MultiArray of a block layout ((label, size), ...) and its data."""
     msg = Float64MultiArray()
+    msg.layout.dim = _layout(labels_sizes)
+    msg.data = array.array("d", data)
+    return msg
+
+
+def blocks_data(blocks: dict) -> tuple[tuple, list[float]]:
+    """Labelled blocks -> their layout ((label, size), ...) and their data, as floats."""
     data, labels_sizes = [], []
     for label, value in blocks.items():
         if type(value) is float or type(value) is int:  # a scalar: a block of size 1
@@ -308,9 +330,7 @@ def blocks_msg(blocks: dict) -> Float64MultiArray:
             values = values.tolist()
         labels_sizes.append((label, len(values)))
         data.extend(values)
-    msg.layout.dim = _layout(tuple(labels_sizes))
-    msg.data = array.array("d", data)
-    return msg
+    return tuple(labels_sizes), data
 
 
 def decode_blocks(msg: Float64MultiArray) -> dict[str, np.ndarray]:

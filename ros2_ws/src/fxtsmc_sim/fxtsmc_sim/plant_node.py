@@ -32,6 +32,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_sim.closed_loop import perturbation_table, physics_steps_per_control_step
 from fxtsmc_sim.plant import PyBulletPlant
@@ -85,7 +86,7 @@ class PlantNode(Node):
         self._perturbation_pub = self.create_publisher(Float64MultiArray, fx.TOPIC_PERTURBATION, fx.STREAM_QOS)
         # subscriptions and services
         self._command_sub = self.create_subscription(
-            Float64MultiArray, fx.TOPIC_COMMANDS, self._on_command, fx.LOOP_QOS)
+            Float64MultiArray, fx.TOPIC_COMMANDS, self._on_command, fx.LOOP_QOS, raw=True)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/start", self._on_start)
         # timers (free mode's physics timer starts with the handshake)
@@ -110,13 +111,13 @@ class PlantNode(Node):
         current sim time."""
         t_ns = fx.time_to_ns(self._plant.time)
         state = self._plant.state()
-        self._state_pub.publish(fx.joint_state_msg(
+        self._state_pub.publish(wire.joint_state_bytes(
             self._plant.joint_names, state.q, state.q_dot, self._plant.applied_torque, t_ns))
         self._waiting_ns, self._published_at = t_ns, time.monotonic()
         tau_p = self._perturbation()
-        self._clock_pub.publish(fx.clock_msg(t_ns))
+        self._clock_pub.publish(wire.clock_bytes(t_ns))
         self._perturbation_pub.publish(
-            fx.perturbation_msg(np.zeros(self._plant.n_joints) if tau_p is None else tau_p, t_ns))
+            wire.perturbation_bytes(np.zeros(self._plant.n_joints) if tau_p is None else tau_p, t_ns))
 
     def _step(self) -> None:
         """One physics step with the held torque and τ_p(t)."""
@@ -125,10 +126,11 @@ class PlantNode(Node):
     def _at_horizon(self) -> bool:
         return self._plant.time >= self._duration_s - 0.5 * self._plant.time_step
 
-    def _read_command(self, msg: Float64MultiArray) -> tuple[np.ndarray | None, int | None]:
-        """(τ, stamp it answers); τ is None for a refused command (counted, warned)."""
+    def _read_command(self, raw: bytes) -> tuple[np.ndarray | None, int | None]:
+        """(τ, stamp it answers) of a serialized command; τ is None for a refused one (counted,
+        warned)."""
         try:
-            return fx.command_from_msg(msg, self._plant.n_joints)
+            return wire.command_from_bytes(raw, self._plant.n_joints)
         except ValueError as error:
             self._bad_commands += 1
             self.get_logger().warning(
@@ -154,10 +156,10 @@ class PlantNode(Node):
                 throttle_duration_sec=WARN_PERIOD_S)
             self._publish_state()
 
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, raw: bytes) -> None:
         if self._mode == "lockstep" and self._waiting_ns is None:
             return  # not started, or at the horizon
-        tau, answers_ns = self._read_command(msg)
+        tau, answers_ns = self._read_command(raw)
         if tau is not None:
             if self._mode == "lockstep" and answers_ns not in (None, self._waiting_ns):
                 return  # a late answer to a state already answered

@@ -25,6 +25,7 @@ from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_sim.scenarios import get_scenario
 
@@ -53,10 +54,10 @@ class TrajectoryNode(Node):
         # publishers
         self._reference_pub = self.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
         # subscriptions
-        self.create_subscription(Clock, fx.TOPIC_CLOCK, self._on_clock, fx.LOOP_QOS)
+        self.create_subscription(Clock, fx.TOPIC_CLOCK, self._on_clock, fx.LOOP_QOS, raw=True)
 
-    def _on_clock(self, msg: Clock) -> None:
-        t_ns = fx.ns_from_stamp(msg.clock)
+    def _on_clock(self, raw: bytes) -> None:
+        t_ns = wire.clock_ns(raw)
         repeated = self._last_tick_ns is not None and t_ns <= self._last_tick_ns  # republished or reset
         if repeated or self._ahead_ns != t_ns:
             self._publish(t_ns)
@@ -72,7 +73,7 @@ class TrajectoryNode(Node):
     def _publish(self, t_ns: int) -> None:
         sample = self._reference.sample(sample_time_s(t_ns, self._time_grid_hz))
         self._reference_pub.publish(
-            fx.reference_msg(self._joints, sample.q_d, sample.q_dot_d, sample.q_ddot_d, t_ns))
+            wire.reference_bytes(self._joints, sample.q_d, sample.q_dot_d, sample.q_ddot_d, t_ns))
 
 
 def main(args=None) -> None:

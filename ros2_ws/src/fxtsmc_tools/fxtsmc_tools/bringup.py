@@ -133,6 +133,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     from std_srvs.srv import Trigger
 
     from fxtsmc_msgs_py import interface as fx
+    from fxtsmc_msgs_py import wire
     from fxtsmc_msgs_py.loop_executor import watcher_executor
     from fxtsmc_sim.metrics import MetricsAccumulator
     from fxtsmc_sim.scenarios import get_scenario
@@ -145,8 +146,10 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}}
     horizon_ns = fx.time_to_ns(plan.duration_s - 0.5 / plan.physics_rate_hz)
 
-    def on_diagnostics(msg: Float64MultiArray) -> None:
-        blocks = fx.decode_blocks(msg)
+    layout = wire.diagnostics_layout(get_scenario(plan.scenario).robot.n_joints)
+
+    def on_diagnostics(raw: bytes) -> None:
+        blocks = wire.decode_blocks_bytes(raw, layout)
         state["last_at"] = time.monotonic()
         state["counters"] = {name: int(blocks[name][0]) for name in ("bad_joint_states", "bad_references")}
         if fx.time_to_ns(float(blocks["t"][0])) >= horizon_ns:
@@ -158,7 +161,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
 
     rclpy.init()
     node = Node("fxtsmc_bringup")
-    node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS)
+    node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS, raw=True)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     executor = watcher_executor()
     executor.add_node(node)

@@ -4,7 +4,9 @@
     python -m fxtsmc_tools.dds_pingpong ping --count 2000    # prints round trips per second
 
 Messages are std_msgs/Float64MultiArray with one value per joint, as the effort commands; QoS
-reliable, depth 1, as a lockstep exchange needs. Each side spins the executor the nodes spin
+reliable, depth 1, as a lockstep exchange needs. They go as serialized bytes (raw
+subscriptions, the pong echoes the bytes it takes), as the nodes send theirs
+(fxtsmc_msgs_py.wire); `--payload objects` sends and takes rclpy message objects instead. Each side spins the executor the nodes spin
 (`--executor loop`, fxtsmc_msgs_py's LoopExecutor, the default as in fxtsmc_msgs_py.node_main;
 `single` for rclpy's SingleThreadedExecutor, `events` for its C++ EventsExecutor, spun with
 spin_once), so the figure is what rclpy over this RMW can do per exchange with that executor.
@@ -23,16 +25,20 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
+from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import DEFAULT_EXECUTOR, EXECUTORS
 
 PING, PONG = "/fxtsmc_ping", "/fxtsmc_pong"
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def pong(executor_name: str) -> int:
+PAYLOADS = ("serialized", "objects")
+
+
+def pong(executor_name: str, payload: str) -> int:
     node = Node("fxtsmc_pong")
     publisher = node.create_publisher(Float64MultiArray, PONG, QOS)
-    node.create_subscription(Float64MultiArray, PING, publisher.publish, QOS)
+    node.create_subscription(Float64MultiArray, PING, publisher.publish, QOS, raw=payload == "serialized")
     executor = EXECUTORS[executor_name]()
     executor.add_node(node)
     try:
@@ -43,11 +49,13 @@ def pong(executor_name: str) -> int:
     return 0
 
 
-def ping(count: int, n_values: int, timeout_s: float, executor_name: str) -> int:
+def ping(count: int, n_values: int, timeout_s: float, executor_name: str, payload: str) -> int:
     node = Node("fxtsmc_ping")
     publisher = node.create_publisher(Float64MultiArray, PING, QOS)
     replies = []
-    node.create_subscription(Float64MultiArray, PONG, lambda msg: replies.append(msg.data[0]), QOS)
+    serialized = payload == "serialized"
+    node.create_subscription(Float64MultiArray, PONG, replies.append if serialized else
+                             lambda msg: replies.append(msg.data[0]), QOS, raw=serialized)
     executor = EXECUTORS[executor_name]()
     executor.add_node(node)
     deadline = time.monotonic() + timeout_s
@@ -59,9 +67,13 @@ def ping(count: int, n_values: int, timeout_s: float, executor_name: str) -> int
     message = Float64MultiArray(data=[0.0] * n_values)
 
     def exchange(k: int) -> None:
-        message.data[0] = float(k)
-        publisher.publish(message)
-        while not replies or replies[-1] != float(k):
+        if serialized:  # the bytes of a command, as the controller sends one
+            expected = sent = wire.command_bytes([float(k)] + [0.0] * (n_values - 1))
+        else:
+            message.data[0] = expected = float(k)
+            sent = message
+        publisher.publish(sent)
+        while not replies or replies[-1] != expected:
             executor.spin_once(timeout_sec=1.0)
             if time.monotonic() > deadline:
                 raise TimeoutError(f"no reply to ping {k}")
@@ -88,12 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--executor", choices=tuple(EXECUTORS), default=DEFAULT_EXECUTOR,
                         help=f"executor on both sides (default {DEFAULT_EXECUTOR}, as the nodes)")
     parser.add_argument("--timeout", type=float, default=60.0, help="give up after S seconds")
+    parser.add_argument("--payload", choices=PAYLOADS, default=PAYLOADS[0],
+                        help="serialized bytes (default, as the nodes) or rclpy message objects")
     args = parser.parse_args(argv)
     rclpy.init()
     try:
         if args.role == "pong":
-            return pong(args.executor)
-        return ping(args.count, args.values, args.timeout, args.executor)
+            return pong(args.executor, args.payload)
+        return ping(args.count, args.values, args.timeout, args.executor, args.payload)
     finally:
         rclpy.try_shutdown()
 

@@ -1,0 +1,394 @@
+"""The loop's messages in their serialized (CDR) form, published and taken without Python
+message objects.
+
+A message whose strings and sequence lengths are fixed (joint names, a block layout, a
+command's label length) has bytes that change from sample to sample only where its numbers
+are. A `Template` lets rclpy serialize one such message with marker numbers, finds the markers,
+and from then on packs new numbers between the constant bytes (encode), or reads them out of a
+received message whose constant bytes are the template's (decode). The bytes are rclpy's own,
+bit for bit (tests/test_wire.py). A received message of any other shape (other joint order, no
+effort, another layout) is decoded the general way: deserialize_message and interface.py.
+
+The encoders and decoders here check what interface.py's check (sizes, names, finite values)
+and raise the same ValueErrors. Publishing bytes is invisible to subscribers: a bag, a plain
+rclpy subscriber or `ros2 topic echo` receive the same message.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import Callable
+
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from fxtsmc_msgs_py import interface as fx
+
+STAMP = "stamp"  # a slot: builtin_interfaces/Time from integer ns (int32 sec, uint32 nanosec)
+_NS = 1_000_000_000
+_MAX_TEMPLATES = 64  # per cache; a stream repeats its shape
+
+
+def doubles(n: int) -> tuple[str, int]:
+    """A slot: a float64 sequence of n entries."""
+    return ("d", n)
+
+
+def text(n: int) -> tuple[str, int]:
+    """A slot: a string of n ASCII characters."""
+    return ("s", n)
+
+
+def _marker(slot, k: int):
+    """A value for slot k whose bytes are unlikely anywhere else in a message."""
+    if slot == STAMP:
+        return (0x5A5A0000 + k) * _NS + 0x3A5A0000 + k
+    kind, n = slot
+    if kind == "d":  # finite doubles with distinct, irregular bit patterns
+        return [struct.unpack("<d", bytes((0xA5, 0x3C, k, j, 0xC3, 0x96, 0x5A, 0x3F)))[0] for j in range(n)]
+    return "\x7f" * n  # DEL characters
+
+
+def _marker_bytes(slot, value) -> bytes:
+    if slot == STAMP:
+        return struct.pack("<iI", *divmod(value, _NS))
+    kind, n = slot
+    return struct.pack(f"<{n}d", *value) if kind == "d" else value.encode()
+
+
+class Template:
+    """The serialized bytes of `build(*values)` (one value per slot) for any values: the bytes
+    of one marker message, with the slots' bytes replaced and its alignment padding zeroed.
+
+    slots: STAMP (an int of ns), doubles(n) (n floats), text(n) (a str of n ASCII characters).
+    Padding is skipped when decoding (rclpy leaves it unset), so a message matches the
+    template when all its other bytes are the template's.
+    """
+
+    def __init__(self, build: Callable[..., object], slots: tuple) -> None:
+        markers = [_marker(slot, k) for k, slot in enumerate(slots)]
+        message = build(*markers)
+        raw = serialize_message(message)
+        padding = cdr_padding(message)
+        if padding is None or not 0 <= len(raw) - padding[1] < 8:
+            raise ValueError(f"template: the CDR layout of {type(message).__name__} is not understood")
+        # rmw_fastrtps sizes a message by its bound (an empty float64 sequence counted as
+        # aligned to 8), so a few unset bytes may follow the last field: padding too
+        starts = {}  # raw offset -> slot index
+        for k, (slot, marker) in enumerate(zip(slots, markers)):
+            needle = _marker_bytes(slot, marker)
+            offset = raw.find(needle)
+            if not needle or offset < 0 or raw.find(needle, offset + 1) >= 0:
+                raise ValueError(f"template: slot {slot} is not found exactly once")
+            starts[offset] = k
+        pad = set(padding[0]) | set(range(padding[1], len(raw)))
+        # the message as items in byte order: constant bytes, padding runs and slots
+        self._items, fmt, at, constant = [], "<", 0, bytearray()
+        while at < len(raw):
+            if at in starts or at in pad:
+                if constant:
+                    self._items.append(bytes(constant))
+                    fmt, constant = fmt + f"{len(constant)}s", bytearray()
+                if at in pad:
+                    fmt, at = fmt + "x", at + 1
+                    continue
+                k = starts[at]
+                slot = slots[k]
+                self._items.append(k)
+                fmt += "iI" if slot == STAMP else f"{slot[1]}{slot[0]}"
+                at += len(_marker_bytes(slot, markers[k]))
+            else:
+                constant.append(raw[at])
+                at += 1
+        if constant:
+            self._items.append(bytes(constant))
+            fmt += f"{len(constant)}s"
+        self.slots, self.size = tuple(slots), len(raw)
+        self._struct = struct.Struct(fmt)
+        # where each constant and each slot's values are in the unpacked tuple
+        self._constants, self._spans, i = [], [None] * len(slots), 0
+        for item in self._items:
+            if isinstance(item, bytes):
+                self._constants.append((i, item))
+                i += 1
+            else:
+                slot = slots[item]
+                width = 2 if slot == STAMP else (slot[1] if slot[0] == "d" else 1)
+                self._spans[item] = (i, i + width)
+                i += width
+
+    def encode(self, *values) -> bytes:
+        """The message's bytes for these slot values (not checked: the callers check)."""
+        args = []
+        for item in self._items:
+            if isinstance(item, bytes):
+                args.append(item)
+                continue
+            slot, value = self.slots[item], values[item]
+            if slot == STAMP:
+                args.extend(divmod(value, _NS))
+            elif slot[0] == "d":
+                args.extend(value)
+            else:
+                args.append(value.encode())
+        return self._struct.pack(*args)
+
+    def decode(self, raw: bytes) -> list | None:
+        """The slot values (a stamp as ns, a float sequence as a tuple, a text as bytes) of a
+        message of this shape; None when `raw` is not one."""
+        if len(raw) != self.size:
+            return None
+        values = self._struct.unpack(raw)
+        if any(values[i] != constant for i, constant in self._constants):
+            return None
+        return [values[a] * _NS + values[a + 1] if slot == STAMP else
+                (values[a:b] if slot[0] == "d" else values[a])
+                for slot, (a, b) in zip(self.slots, self._spans)]
+
+
+_PRIMITIVE_SIZES = {"boolean": 1, "octet": 1, "byte": 1, "char": 1, "int8": 1, "uint8": 1, "int16": 2,
+                    "uint16": 2, "int32": 4, "uint32": 4, "float": 4, "int64": 8, "uint64": 8, "double": 8}
+
+
+def cdr_padding(message) -> tuple[list[int], int] | None:
+    """(offsets of the alignment padding bytes, total size) of `message` serialized as CDR
+    (XCDR1: each primitive aligned to its size, counted after the 4-byte encapsulation header);
+    None for a field type it does not know (wide strings, ...)."""
+    padding, at = [], 4
+
+    def align(size: int) -> None:
+        nonlocal at
+        while (at - 4) % size:
+            padding.append(at)
+            at += 1
+
+    def field(kind: str, value) -> bool:
+        nonlocal at
+        if kind in _PRIMITIVE_SIZES:
+            align(_PRIMITIVE_SIZES[kind])
+            at += _PRIMITIVE_SIZES[kind]
+        elif kind == "string" or kind.startswith("string<"):
+            align(4)
+            at += 4 + len(value.encode()) + 1
+        elif kind.startswith("sequence<") or kind.endswith("]"):
+            inner = kind[9:-1].split(",")[0] if kind.startswith("sequence<") else kind[:kind.index("[")]
+            if kind.startswith("sequence<"):
+                align(4)
+                at += 4
+            if inner in _PRIMITIVE_SIZES:
+                if len(value):
+                    align(_PRIMITIVE_SIZES[inner])
+                at += _PRIMITIVE_SIZES[inner] * len(value)
+            else:
+                return all(field(inner, element) for element in value)
+        elif "/" in kind:  # a nested message
+            return all(field(k, getattr(value, name)) for name, k in value.get_fields_and_field_types().items())
+        else:
+            return False
+        return True
+
+    known = all(field(kind, getattr(message, name)) for name, kind in message.get_fields_and_field_types().items())
+    return (padding, at) if known else None
+
+
+class _Cache(dict):
+    """Templates by shape, built on first use; cleared when a stream of shapes overflows it."""
+
+    def __init__(self, make: Callable[..., Template]) -> None:
+        super().__init__()
+        self._make = make
+
+    def __missing__(self, key) -> Template:
+        if len(self) >= _MAX_TEMPLATES:
+            self.clear()
+        template = self[key] = self._make(*key)
+        return template
+
+
+def _finite(name: str, values, n: int) -> list:
+    """`values` as a list of n finite floats; interface's ValueError otherwise."""
+    if type(values) is np.ndarray and values.dtype == np.float64 and values.shape == (n,):
+        values = values.tolist()
+    elif not (type(values) is list and len(values) == n and all(type(x) is float for x in values)):
+        values = fx._vector(name, values, n).tolist()
+    total = sum(values)
+    if total - total != 0.0:  # an inf or NaN (or an overflowing sum): the exact check decides
+        fx._vector(name, values, n)
+    return values
+
+
+def _array(name: str, values: tuple, n: int) -> np.ndarray:
+    """Decoded floats as an (n,) array; interface's ValueError when one is not finite."""
+    total = sum(values)
+    if total - total != 0.0:
+        fx._vector(name, values, n)
+    return np.array(values)
+
+
+# ---------------------------------------------------------------- /clock
+
+_CLOCK = Template(fx.clock_msg, (STAMP,))
+
+
+def clock_bytes(t_ns: int) -> bytes:
+    return _CLOCK.encode(t_ns)
+
+
+def clock_ns(raw: bytes) -> int:
+    """The sim time (ns) of a serialized Clock."""
+    values = _CLOCK.decode(raw)
+    return values[0] if values is not None else fx.ns_from_stamp(deserialize_message(raw, Clock).clock)
+
+
+# ---------------------------------------------------------------- /joint_states
+
+
+def _joint_state_template(joints: tuple[str, ...]) -> Template:
+    n = len(joints)
+    return Template(lambda q, q_dot, effort, t_ns: fx.joint_state_msg(joints, q, q_dot, effort, t_ns),
+                    (doubles(n), doubles(n), doubles(n), STAMP))
+
+
+_JOINT_STATES = _Cache(_joint_state_template)
+
+
+def joint_state_bytes(joints: tuple[str, ...], q, q_dot, effort, t_ns: int) -> bytes:
+    """fx.joint_state_msg(joints, q, q_dot, effort, t_ns), serialized."""
+    n = len(joints)
+    if t_ns < 0:
+        fx.stamp_from_ns(t_ns)  # its ValueError
+    return _JOINT_STATES[(tuple(joints),)].encode(
+        _finite("position", q, n), _finite("velocity", q_dot, n), _finite("effort", effort, n), t_ns)
+
+
+def joint_state_from_bytes(raw: bytes, joints: tuple[str, ...]) -> fx.JointStateSample:
+    """fx.joint_state_from_msg of a serialized JointState."""
+    values = _JOINT_STATES[(joints,)].decode(raw)
+    if values is None:  # another shape: names in another order, no effort, ...
+        return fx.joint_state_from_msg(deserialize_message(raw, JointState), joints)
+    n = len(joints)
+    q, q_dot, effort, t_ns = values
+    return fx.JointStateSample(
+        t_ns=t_ns, q=_array("joint_states.position", q, n), q_dot=_array("joint_states.velocity", q_dot, n),
+        effort=_array("joint_states.effort", effort, n))
+
+
+# ---------------------------------------------------------------- /reference
+
+
+def _reference_template(joints: tuple[str, ...]) -> Template:
+    n = len(joints)
+    return Template(lambda q_d, q_dot_d, q_ddot_d, t_ns: fx.reference_msg(joints, q_d, q_dot_d, q_ddot_d, t_ns),
+                    (doubles(n), doubles(n), doubles(n), STAMP))
+
+
+_REFERENCES = _Cache(_reference_template)
+
+
+def reference_bytes(joints: tuple[str, ...], q_d, q_dot_d, q_ddot_d, t_ns: int) -> bytes:
+    """fx.reference_msg(joints, q_d, q_dot_d, q_ddot_d, t_ns), serialized."""
+    n = len(joints)
+    if t_ns < 0:
+        fx.stamp_from_ns(t_ns)
+    return _REFERENCES[(tuple(joints),)].encode(
+        _finite("reference.positions", q_d, n), _finite("reference.velocities", q_dot_d, n),
+        _finite("reference.accelerations", q_ddot_d, n), t_ns)
+
+
+def reference_from_bytes(raw: bytes, joints: tuple[str, ...]) -> fx.ReferenceMsgSample:
+    """fx.reference_from_msg of a serialized JointTrajectory."""
+    values = _REFERENCES[(joints,)].decode(raw)
+    if values is None:
+        return fx.reference_from_msg(deserialize_message(raw, JointTrajectory), joints)
+    n = len(joints)
+    q_d, q_dot_d, q_ddot_d, t_ns = values
+    return fx.ReferenceMsgSample(
+        t_ns=t_ns, q_d=_array("reference.positions", q_d, n), q_dot_d=_array("reference.velocities", q_dot_d, n),
+        q_ddot_d=_array("reference.accelerations", q_ddot_d, n))
+
+
+# ---------------------------------------------------------------- /effort_controller/commands
+
+
+def _command_template(n: int, label_length: int) -> Template:
+    def build(tau, label):
+        msg = fx.command_msg(tau)
+        msg.layout.dim[0].label = label
+        return msg
+
+    return Template(build, (doubles(n), text(label_length)))
+
+
+_COMMANDS = _Cache(_command_template)
+_ONE_DIM = struct.pack("<I", 1)
+
+
+def command_bytes(tau, answers_ns: int | None = None) -> bytes:
+    """fx.command_msg(tau, answers_ns), serialized."""
+    values = _finite("command", tau, len(tau))
+    label = fx.command_label(answers_ns)
+    return _COMMANDS[(len(values), len(label))].encode(values, label)
+
+
+def command_from_bytes(raw: bytes, n: int) -> tuple[np.ndarray, int | None]:
+    """fx.command_from_msg of a serialized Float64MultiArray."""
+    values = None
+    if raw[4:8] == _ONE_DIM and len(raw) >= 12:  # one dim: its label's length (with its NUL) next
+        label_length = struct.unpack_from("<I", raw, 8)[0] - 1
+        if 0 < label_length <= 64:
+            values = _COMMANDS[(n, label_length)].decode(raw)
+    if values is None:
+        return fx.command_from_msg(deserialize_message(raw, Float64MultiArray), n)
+    tau, label = values
+    return _array("command", tau, n), fx.answers_ns_from_label(label.decode())
+
+
+# ---------------------------------------------------------------- blocks (diagnostics, τ_p)
+
+
+def _blocks_template(labels_sizes: tuple) -> Template:
+    return Template(lambda data: fx.blocks_msg_from_data(labels_sizes, data),
+                    (doubles(sum(size for _, size in labels_sizes)),))
+
+
+_BLOCKS = _Cache(_blocks_template)
+
+
+def blocks_bytes(blocks: dict) -> bytes:
+    """fx.blocks_msg(blocks), serialized."""
+    labels_sizes, data = fx.blocks_data(blocks)
+    return _BLOCKS[(labels_sizes,)].encode(data)
+
+
+def decode_blocks_bytes(raw: bytes, expected: tuple) -> dict[str, np.ndarray]:
+    """fx.decode_blocks of a serialized Float64MultiArray; `expected` is the (label, size)
+    layout to look for first (any other layout is decoded the general way)."""
+    values = _BLOCKS[(expected,)].decode(raw)
+    if values is None:
+        return fx.decode_blocks(deserialize_message(raw, Float64MultiArray))
+    data, blocks, start = np.array(values[0]), {}, 0
+    for label, size in expected:
+        blocks[label] = data[start:start + size]
+        start += size
+    return blocks
+
+
+def diagnostics_bytes(**blocks) -> bytes:
+    """fx.diagnostics_msg(**blocks), serialized."""
+    if set(blocks) != set(fx.DIAGNOSTIC_BLOCKS):
+        fx.diagnostics_msg(**blocks)  # its ValueError
+    return blocks_bytes({label: blocks[label] for label in fx.DIAGNOSTIC_BLOCKS})
+
+
+def diagnostics_layout(n_joints: int) -> tuple:
+    """The (label, size) layout of the diagnostics of an n-joint controller."""
+    return tuple((label, n_joints if label in fx.DIAGNOSTIC_JOINT_BLOCKS else 1) for label in fx.DIAGNOSTIC_BLOCKS)
+
+
+def perturbation_bytes(tau_p, t_ns: int) -> bytes:
+    """fx.perturbation_msg(tau_p, t_ns), serialized."""
+    return blocks_bytes({"t": t_ns / 1e9, "tau_p": fx._vector("tau_p", tau_p)})
