@@ -80,7 +80,7 @@ def test_decoders_give_interfaces_values_from_either_serializer(joints):
         message = fx.joint_state_msg(joints, a, b, c, t_ns)
         expected = fx.joint_state_from_msg(message, joints)
         for raw in (wire.joint_state_bytes(joints, a, b, c, t_ns), serialize_message(message)):
-            assert wire._JOINT_STATES[(joints,)].decode(raw) is not None  # the template's shape
+            assert wire._JOINT_STATES._templates[(joints,)].decode(raw) is not None  # the template's shape
             got = wire.joint_state_from_bytes(raw, joints)
             assert got.t_ns == expected.t_ns and all(np.array_equal(x, y) for x, y in zip(got[1:], expected[1:]))
         reference = fx.reference_msg(joints, a, b, c, t_ns)
@@ -138,6 +138,8 @@ def test_bad_joint_states_are_refused_as_interface_refuses_them(field, value, ma
 def test_bad_commands_and_stamps_are_refused():
     with pytest.raises(ValueError, match="command: every entry must be finite"):
         wire.command_bytes([1.0, math.nan, 0.0])
+    with pytest.raises(ValueError, match="command: expected shape a flat list"):
+        wire.command_bytes(3.0)
     with pytest.raises(ValueError, match="command: every entry must be finite"):
         wire.command_from_bytes(serialize_message(Float64MultiArray(data=[1.0, math.nan, 0.0])), 3)
     with pytest.raises(ValueError, match="command: expected shape \\(3,\\)"):
@@ -159,7 +161,7 @@ def test_a_template_refuses_a_slot_it_cannot_find():
 
 
 def test_decoders_skip_messages_of_another_type_or_size():
-    template = wire._JOINT_STATES[(ARM3_JOINT_NAMES,)]
+    template = wire._JOINT_STATES._templates[(ARM3_JOINT_NAMES,)]
     assert template.decode(b"") is None
     assert template.decode(serialize_message(fx.reference_msg(ARM3_JOINT_NAMES, [0.0] * 3, [0.0] * 3, [0.0] * 3,
                                                               0))) is None

@@ -5,11 +5,12 @@ A message whose strings and sequence lengths are fixed (joint names, a block lay
 command's label length) has bytes that change from sample to sample only where its numbers
 are. A `Template` lets rclpy serialize one such message with marker numbers, finds the markers,
 and from then on packs new numbers between the constant bytes (encode), or reads them out of a
-received message whose constant bytes are the template's (decode). The bytes are rclpy's own,
-bit for bit (tests/test_wire.py). A received message of any other shape (other joint order, no
-effort, another layout) is decoded the general way: deserialize_message and interface.py.
+received message whose constant bytes are the template's (decode). The bytes are rclpy's own
+apart from the alignment padding, which rclpy leaves unset and a template zeroes
+(tests/test_wire.py). A received message of any other shape (other joint order, no effort,
+another layout) is decoded the general way: deserialize_message and interface.py.
 
-The encoders and decoders here check what interface.py's check (sizes, names, finite values)
+The encoders and decoders here check what interface.py checks (sizes, names, finite values)
 and raise the same ValueErrors. Publishing bytes is invisible to subscribers: a bag, a plain
 rclpy subscriber or `ros2 topic echo` receive the same message.
 """
@@ -244,71 +245,61 @@ def clock_ns(raw: bytes) -> int:
     return values[0] if values is not None else fx.ns_from_stamp(deserialize_message(raw, Clock).clock)
 
 
-# ---------------------------------------------------------------- /joint_states
+# ---------------------------------------------------------------- /joint_states, /reference
 
 
-def _joint_state_template(joints: tuple[str, ...]) -> Template:
-    n = len(joints)
-    return Template(lambda q, q_dot, effort, t_ns: fx.joint_state_msg(joints, q, q_dot, effort, t_ns),
-                    (doubles(n), doubles(n), doubles(n), STAMP))
+class _StampedJointArrays:
+    """A message of three float64 arrays in joint order and a stamp (JointState, a one-point
+    JointTrajectory): its templates by joint names, its checks and its general decoder."""
+
+    def __init__(self, build_msg, fields: tuple, decoded_fields: tuple, msg_type, from_msg, sample) -> None:
+        self._fields, self._decoded_fields = fields, decoded_fields  # field names in errors
+        self._msg_type, self._from_msg, self._sample = msg_type, from_msg, sample
+        self._templates = _Cache(lambda joints: Template(
+            lambda a, b, c, t_ns: build_msg(joints, a, b, c, t_ns), (*[doubles(len(joints))] * 3, STAMP)))
+
+    def encode(self, joints, a, b, c, t_ns: int) -> bytes:
+        n = len(joints)
+        if t_ns < 0:
+            fx.stamp_from_ns(t_ns)  # its ValueError
+        return self._templates[(tuple(joints),)].encode(
+            *[_finite(name, values, n) for name, values in zip(self._fields, (a, b, c))], t_ns)
+
+    def decode(self, raw: bytes, joints: tuple[str, ...]):
+        values = self._templates[(tuple(joints),)].decode(raw)
+        if values is None:  # another shape: names in another order, no effort, ...
+            return self._from_msg(deserialize_message(raw, self._msg_type), joints)
+        n = len(joints)
+        return self._sample(values[3], *[_array(name, x, n) for name, x in zip(self._decoded_fields, values[:3])])
 
 
-_JOINT_STATES = _Cache(_joint_state_template)
+_JOINT_STATES = _StampedJointArrays(
+    fx.joint_state_msg, ("position", "velocity", "effort"),
+    ("joint_states.position", "joint_states.velocity", "joint_states.effort"),
+    JointState, fx.joint_state_from_msg, fx.JointStateSample)
+_REFERENCE_FIELDS = ("reference.positions", "reference.velocities", "reference.accelerations")
+_REFERENCES = _StampedJointArrays(fx.reference_msg, _REFERENCE_FIELDS, _REFERENCE_FIELDS, JointTrajectory,
+                                  fx.reference_from_msg, fx.ReferenceMsgSample)
 
 
 def joint_state_bytes(joints: tuple[str, ...], q, q_dot, effort, t_ns: int) -> bytes:
     """fx.joint_state_msg(joints, q, q_dot, effort, t_ns), serialized."""
-    n = len(joints)
-    if t_ns < 0:
-        fx.stamp_from_ns(t_ns)  # its ValueError
-    return _JOINT_STATES[(tuple(joints),)].encode(
-        _finite("position", q, n), _finite("velocity", q_dot, n), _finite("effort", effort, n), t_ns)
+    return _JOINT_STATES.encode(joints, q, q_dot, effort, t_ns)
 
 
 def joint_state_from_bytes(raw: bytes, joints: tuple[str, ...]) -> fx.JointStateSample:
     """fx.joint_state_from_msg of a serialized JointState."""
-    values = _JOINT_STATES[(joints,)].decode(raw)
-    if values is None:  # another shape: names in another order, no effort, ...
-        return fx.joint_state_from_msg(deserialize_message(raw, JointState), joints)
-    n = len(joints)
-    q, q_dot, effort, t_ns = values
-    return fx.JointStateSample(
-        t_ns=t_ns, q=_array("joint_states.position", q, n), q_dot=_array("joint_states.velocity", q_dot, n),
-        effort=_array("joint_states.effort", effort, n))
-
-
-# ---------------------------------------------------------------- /reference
-
-
-def _reference_template(joints: tuple[str, ...]) -> Template:
-    n = len(joints)
-    return Template(lambda q_d, q_dot_d, q_ddot_d, t_ns: fx.reference_msg(joints, q_d, q_dot_d, q_ddot_d, t_ns),
-                    (doubles(n), doubles(n), doubles(n), STAMP))
-
-
-_REFERENCES = _Cache(_reference_template)
+    return _JOINT_STATES.decode(raw, joints)
 
 
 def reference_bytes(joints: tuple[str, ...], q_d, q_dot_d, q_ddot_d, t_ns: int) -> bytes:
     """fx.reference_msg(joints, q_d, q_dot_d, q_ddot_d, t_ns), serialized."""
-    n = len(joints)
-    if t_ns < 0:
-        fx.stamp_from_ns(t_ns)
-    return _REFERENCES[(tuple(joints),)].encode(
-        _finite("reference.positions", q_d, n), _finite("reference.velocities", q_dot_d, n),
-        _finite("reference.accelerations", q_ddot_d, n), t_ns)
+    return _REFERENCES.encode(joints, q_d, q_dot_d, q_ddot_d, t_ns)
 
 
 def reference_from_bytes(raw: bytes, joints: tuple[str, ...]) -> fx.ReferenceMsgSample:
     """fx.reference_from_msg of a serialized JointTrajectory."""
-    values = _REFERENCES[(joints,)].decode(raw)
-    if values is None:
-        return fx.reference_from_msg(deserialize_message(raw, JointTrajectory), joints)
-    n = len(joints)
-    q_d, q_dot_d, q_ddot_d, t_ns = values
-    return fx.ReferenceMsgSample(
-        t_ns=t_ns, q_d=_array("reference.positions", q_d, n), q_dot_d=_array("reference.velocities", q_dot_d, n),
-        q_ddot_d=_array("reference.accelerations", q_ddot_d, n))
+    return _REFERENCES.decode(raw, joints)
 
 
 # ---------------------------------------------------------------- /effort_controller/commands
@@ -329,7 +320,11 @@ _ONE_DIM = struct.pack("<I", 1)
 
 def command_bytes(tau, answers_ns: int | None = None) -> bytes:
     """fx.command_msg(tau, answers_ns), serialized."""
-    values = _finite("command", tau, len(tau))
+    try:
+        n = len(tau)
+    except TypeError:  # a scalar
+        n = fx._vector("command", tau).size  # raises
+    values = _finite("command", tau, n)
     label = fx.command_label(answers_ns)
     return _COMMANDS[(len(values), len(label))].encode(values, label)
 

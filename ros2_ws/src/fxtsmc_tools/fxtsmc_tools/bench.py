@@ -15,9 +15,10 @@ files from similar loads.
 (c) The lockstep ROS graph (plant, trajectory, controller processes; per control step one
     state to the controller, one command back, and off that path a clock tick to the
     trajectory node and the controller, the next step's reference, τ_p and diagnostics)
-    against a bare DDS ping-pong between two processes with the same executor (one round trip
-    per exchange); also per DDS delivery (one message reaching one subscriber: the graph makes
-    several per step, the ping-pong two per round trip), and 10 s of paper68 unrecorded.
+    against a bare DDS ping-pong between two processes with the same executor and, as the
+    nodes, serialized messages (one round trip per exchange); also per DDS delivery (one
+    message reaching one subscriber: the graph makes several per step, the ping-pong two per
+    round trip), and 10 s of paper68 unrecorded.
 (d) The recorder on the lockstep graph: messages/s recorded against the graph's message rate
     (its 6 topics × steps / wall time), with the drop count and the wall time of 10 s of paper68
     at 1 kHz; then minutes of that traffic (fxtsmc_tools.traffic, sped up) with the recorder's
@@ -328,7 +329,7 @@ def main() -> int:
           f"start-up, executor {_nodes_executor()}), median of 2 interleaved rounds")
     print(f"  lockstep graph                      {graph:10.0f} steps/s  "
           f"({graph / RATE_HZ:.2f} sim s per wall s)")
-    print(f"  limit, bare DDS ping-pong (2 processes, same executor, {PINGPONG_COUNT} round trips) "
+    print(f"  limit, bare DDS ping-pong (2 processes, same executor, serialized, {PINGPONG_COUNT} round trips) "
           f"{pingpong:.0f} round trips/s   ratio {graph / pingpong:.3f}")
     print(f"  per DDS delivery (a message reaching one subscriber): the graph makes {deliveries} per step, "
           f"{graph * deliveries:.0f}/s; the ping-pong 2 per round trip, {2 * pingpong:.0f}/s   "

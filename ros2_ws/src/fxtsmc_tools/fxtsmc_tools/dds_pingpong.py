@@ -6,10 +6,11 @@
 Messages are std_msgs/Float64MultiArray with one value per joint, as the effort commands; QoS
 reliable, depth 1, as a lockstep exchange needs. They go as serialized bytes (raw
 subscriptions, the pong echoes the bytes it takes), as the nodes send theirs
-(fxtsmc_msgs_py.wire); `--payload objects` sends and takes rclpy message objects instead. Each side spins the executor the nodes spin
-(`--executor loop`, fxtsmc_msgs_py's LoopExecutor, the default as in fxtsmc_msgs_py.node_main;
-`single` for rclpy's SingleThreadedExecutor, `events` for its C++ EventsExecutor, spun with
-spin_once), so the figure is what rclpy over this RMW can do per exchange with that executor.
+(fxtsmc_msgs_py.wire); `--payload objects` sends and takes rclpy message objects instead.
+Each side spins the executor the nodes spin (`--executor loop`, fxtsmc_msgs_py's
+LoopExecutor, the default as in fxtsmc_msgs_py.node_main; `single` for rclpy's
+SingleThreadedExecutor, `events` for its C++ EventsExecutor, spun with spin_once), so the
+figure is what rclpy over this RMW can do per exchange with that executor.
 """
 
 from __future__ import annotations
