@@ -150,6 +150,10 @@ def test_bad_commands_and_stamps_are_refused():
         wire.command_from_bytes(serialize_message(unreadable), 3)
     with pytest.raises(ValueError, match="stamp"):
         wire.joint_state_bytes(ARM3_JOINT_NAMES, [0.0] * 3, [0.0] * 3, [0.0] * 3, -1)
+    with pytest.raises(ValueError, match="diagnostics: expected blocks"):
+        wire.diagnostics_bytes(t=0.0, e=[0.0] * 3)
+    with pytest.raises(ValueError, match="tau_p: every entry must be finite"):
+        wire.perturbation_bytes([0.0, math.nan, 0.0], 0)
     with pytest.raises(ValueError, match="reference.velocities: every entry must be finite"):
         wire.reference_bytes(ARM3_JOINT_NAMES, [0.0] * 3, [math.inf, 0.0, 0.0], [0.0] * 3, 0)
 

@@ -349,11 +349,21 @@ def decode_blocks(msg: Float64MultiArray) -> dict[str, np.ndarray]:
 
 def diagnostics_msg(**blocks) -> Float64MultiArray:
     """The controller's diagnostics: exactly the blocks of DIAGNOSTIC_BLOCKS, in that order."""
+    return blocks_msg(diagnostics_blocks(**blocks))
+
+
+def diagnostics_blocks(**blocks) -> dict:
+    """The blocks of DIAGNOSTIC_BLOCKS in that order; ValueError for any other set of blocks."""
     if set(blocks) != set(DIAGNOSTIC_BLOCKS):
         raise ValueError(f"diagnostics: expected blocks {DIAGNOSTIC_BLOCKS}, got {tuple(blocks)}")
-    return blocks_msg({label: blocks[label] for label in DIAGNOSTIC_BLOCKS})
+    return {label: blocks[label] for label in DIAGNOSTIC_BLOCKS}
 
 
 def perturbation_msg(tau_p, t_ns: int) -> Float64MultiArray:
     """τ_p (N·m) acting from sim time t_ns, with the time (s) as a block of its own."""
-    return blocks_msg({"t": t_ns / 1e9, "tau_p": _vector("tau_p", tau_p)})
+    return blocks_msg(perturbation_blocks(tau_p, t_ns))
+
+
+def perturbation_blocks(tau_p, t_ns: int) -> dict:
+    """The blocks of a /perturbation message; ValueError for a non-finite or non-flat τ_p."""
+    return {"t": t_ns / 1e9, "tau_p": _vector("tau_p", tau_p)}

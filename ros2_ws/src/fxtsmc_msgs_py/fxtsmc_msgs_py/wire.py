@@ -374,9 +374,7 @@ def decode_blocks_bytes(raw: bytes, expected: tuple) -> dict[str, np.ndarray]:
 
 def diagnostics_bytes(**blocks) -> bytes:
     """fx.diagnostics_msg(**blocks), serialized."""
-    if set(blocks) != set(fx.DIAGNOSTIC_BLOCKS):
-        fx.diagnostics_msg(**blocks)  # its ValueError
-    return blocks_bytes({label: blocks[label] for label in fx.DIAGNOSTIC_BLOCKS})
+    return blocks_bytes(fx.diagnostics_blocks(**blocks))
 
 
 def diagnostics_layout(n_joints: int) -> tuple:
@@ -386,4 +384,4 @@ def diagnostics_layout(n_joints: int) -> tuple:
 
 def perturbation_bytes(tau_p, t_ns: int) -> bytes:
     """fx.perturbation_msg(tau_p, t_ns), serialized."""
-    return blocks_bytes({"t": t_ns / 1e9, "tau_p": fx._vector("tau_p", tau_p)})
+    return blocks_bytes(fx.perturbation_blocks(tau_p, t_ns))
