@@ -4,11 +4,17 @@
 (std_msgs/Float64MultiArray, transient_local) every second tick, /clock (rosgraph_msgs/Clock)
 every tick of a 100 Hz loop, for a fixed number of ticks; message k of each topic carries the
 values `joint_state(k)`, `commands(k)`, `clock(k)` below. It waits for `--subscribers` matched
-subscriptions per topic before the first message, waits for acknowledgements at the end, and
-prints the counts it published as one JSON line.
+subscriptions per topic before the first message (exit 2 if they do not come within
+`--match-timeout`), waits for acknowledgements at the end, and prints the counts it published
+as one JSON line. With `--sent-log FILE` it appends one JSON line per message, written out
+before the message is published: {"topic", "k", "sent_ns"}, `sent_ns` the wall time
+(time.time_ns) just before `publish`, so the tests can hold the recorder's and the player's
+timing against the sender's own clock; the file survives the publisher being stopped (its
+last line may then be a message the stop kept from going out).
 
 `listen`: subscribes to the same topics and prints each message as a JSON line until it has
-heard `--count` messages (not counting /clock) or `--timeout` passes.
+heard `--count` messages (not counting /clock) or `--timeout` passes; each line carries the
+sender's `source_ns` (DDS source timestamp) and the wall time `received_ns` of the callback.
 """
 
 from __future__ import annotations
@@ -128,7 +134,23 @@ def _classes():
             "/clock": Clock}
 
 
-def publish(ticks: int, subscribers: int, match_timeout_s: float) -> dict[str, int]:
+def read_sent_log(path) -> dict[str, list[int]]:
+    """`--sent-log` read back: topic -> [sent_ns of message 0, 1, ...]."""
+    sent: dict[str, list[int]] = {topic: [] for topic in TOPICS}
+    with open(path) as log:
+        for line in log:
+            if line.endswith("\n"):  # a line cut by a kill is not a message sent
+                entry = json.loads(line)
+                assert entry["k"] == len(sent[entry["topic"]]), entry
+                sent[entry["topic"]].append(entry["sent_ns"])
+    return sent
+
+
+class NoSubscribers(RuntimeError):
+    pass
+
+
+def publish(ticks: int, subscribers: int, match_timeout_s: float, sent_log: str | None = None) -> dict[str, int]:
     import rclpy
     from rclpy.duration import Duration
 
@@ -136,9 +158,11 @@ def publish(ticks: int, subscribers: int, match_timeout_s: float) -> dict[str, i
     node = rclpy.create_node("bag_demo_publisher")
     publishers = {t: node.create_publisher(c, t, _qos(t)) for t, c in _classes().items()}
     deadline = time.monotonic() + match_timeout_s
-    while time.monotonic() < deadline and \
-            any(p.get_subscription_count() < subscribers for p in publishers.values()):
+    while any(p.get_subscription_count() < subscribers for p in publishers.values()):
+        if time.monotonic() > deadline:
+            raise NoSubscribers(f"fewer than {subscribers} subscriptions per topic after {match_timeout_s} s")
         time.sleep(0.05)
+    log = open(sent_log, "a", buffering=1) if sent_log else None  # line-buffered: each line reaches the OS
     counts = dict.fromkeys(publishers, 0)
     print(json.dumps({"started": True}), flush=True)
     start = time.monotonic()
@@ -146,8 +170,13 @@ def publish(ticks: int, subscribers: int, match_timeout_s: float) -> dict[str, i
         time.sleep(max(0.0, start + tick / TICK_HZ - time.monotonic()))
         due = ["/clock"] + (["/joint_states", "/effort_controller/commands"] if tick % 2 == 0 else [])
         for topic in due:
-            publishers[topic].publish(_to_message(topic, expected(topic, counts[topic])))
+            message = _to_message(topic, expected(topic, counts[topic]))
+            if log:
+                log.write(json.dumps({"topic": topic, "k": counts[topic], "sent_ns": time.time_ns()}) + "\n")
+            publishers[topic].publish(message)
             counts[topic] += 1
+    if log:
+        log.close()
     for publisher in publishers.values():
         publisher.wait_for_all_acked(Duration(seconds=5))
     time.sleep(0.3)
@@ -163,13 +192,14 @@ def listen(count: int, timeout_s: float) -> int:
     node = rclpy.create_node("bag_demo_listener")
     heard = [0]
 
-    def on_message(topic, msg):
+    def on_message(topic, msg, info):
         print(json.dumps({"topic": topic, "values": from_message(topic, msg),
-                          "received_ns": time.time_ns()}), flush=True)
+                          "source_ns": info["source_timestamp"], "received_ns": time.time_ns()}),
+              flush=True)
         heard[0] += topic != "/clock"
 
-    for topic, msg_class in _classes().items():
-        node.create_subscription(msg_class, topic, lambda m, t=topic: on_message(t, m),
+    for topic, msg_class in _classes().items():  # two-argument callbacks get the MessageInfo
+        node.create_subscription(msg_class, topic, lambda m, info, t=topic: on_message(t, m, info),
                                  _qos(topic, listener=True))
     print(json.dumps({"ready": True}), flush=True)
     deadline = time.monotonic() + timeout_s
@@ -189,18 +219,29 @@ def main() -> None:
     pub = verbs.add_parser("publish")
     pub.add_argument("--ticks", type=int, default=200)
     pub.add_argument("--subscribers", type=int, default=1)
-    pub.add_argument("--match-timeout", type=float, default=15.0)
+    pub.add_argument("--match-timeout", type=float, default=60.0)
+    pub.add_argument("--sent-log", default=None)
     sub = verbs.add_parser("listen")
     sub.add_argument("--count", type=int, required=True)
     sub.add_argument("--timeout", type=float, default=30.0)
     args = parser.parse_args()
     try:
         if args.verb == "publish":
-            print(json.dumps(publish(args.ticks, args.subscribers, args.match_timeout)), flush=True)
+            print(json.dumps(publish(args.ticks, args.subscribers, args.match_timeout, args.sent_log)),
+                  flush=True)
         else:
             listen(args.count, args.timeout)
     except KeyboardInterrupt:  # stopped by the test
         sys.exit(130)
+    except Exception:
+        import rclpy
+
+        if rclpy.ok():
+            raise
+        sys.exit(130)  # stopped by the test: SIGINT shut the context down under a publish
+    except NoSubscribers as error:
+        print(error, file=sys.stderr, flush=True)
+        sys.exit(2)
     sys.exit(0)
 
 

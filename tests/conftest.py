@@ -54,3 +54,56 @@ def arm3_bullet():
         yield cid, body
     finally:
         p.disconnect(cid)
+
+
+# Closed-loop tapes shared by the whole session (tests/test_readme_numbers.py, test_closed_loop.py):
+# each 10 s run at most once, since one takes 1-15 s and several modules read the same ones.
+README_PHYSICS_RATE_HZ = 10_000.0  # physics rate of every result row in the README
+
+
+class SessionTapes:
+    """In-process tapes, each run once per test session and then shared (read-only arrays).
+
+    get(scenario, control_rate_hz, law, switching) runs what `fxtsmc simulate --scenario S
+    --control-rate R --physics-rate 10000 [--law L] [--switching V]` runs, through the function
+    behind `fxtsmc compare` (fxtsmc_tools.compare.run_law: run_closed_loop with the law of
+    law_for_scenario). For the paper's law sampled explicitly that is bit for bit
+    run_closed_loop's default controller (control_torque)."""
+
+    def __init__(self) -> None:
+        self._tapes: dict = {}
+
+    def get(self, scenario: str, control_rate_hz: float, law: str = "fxtsmc", switching: str = "explicit",
+            physics_rate_hz: float = README_PHYSICS_RATE_HZ):
+        key = (scenario, float(control_rate_hz), law, switching, float(physics_rate_hz))
+        if key not in self._tapes:
+            from fxtsmc_controller.robot_gains import controller_config
+            from fxtsmc_controller.sampled_law import Switching
+            from fxtsmc_sim.scenarios import get_scenario
+            from fxtsmc_tools.compare import run_law
+
+            spec = get_scenario(scenario)
+            sampling = Switching(switching, period_s=1.0 / control_rate_hz,
+                                 inertia_bound=controller_config(spec.robot.name).inertia_bound)
+            tape = run_law(law, spec, float(control_rate_hz), float(physics_rate_hz), sampling)
+            for name in ("t", "q", "q_dot", "q_d", "q_dot_d", "tau", "tau_p", "s", "k"):
+                getattr(tape, name).setflags(write=False)  # shared: no test may change it
+            self._tapes[key] = tape
+        return self._tapes[key]
+
+
+@pytest.fixture(scope="session")
+def session_tapes() -> SessionTapes:
+    return SessionTapes()
+
+
+@pytest.fixture(scope="session")
+def paper68_10khz(session_tapes):
+    """paper68, control and physics at 10 kHz, 10 s (README Tables 1-2, "paper68, 10 kHz")."""
+    return session_tapes.get("paper68", 10_000.0)
+
+
+@pytest.fixture(scope="session")
+def paper69_10khz(session_tapes):
+    """paper69, control and physics at 10 kHz, 10 s (README Tables 1-2, "paper69, 10 kHz")."""
+    return session_tapes.get("paper69", 10_000.0)

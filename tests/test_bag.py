@@ -12,6 +12,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -23,7 +24,8 @@ from conftest import fresh_domain_id
 from fxtsmc_tools.bag import layout
 from fxtsmc_tools.bag.info import file_size_text, seconds_text
 from fxtsmc_tools.bag.player import scheduled
-from fxtsmc_tools.bag.storage import CHUNK_MAX_AGE_S, BagMessage
+from fxtsmc_tools.bag.recorder import HOUSEKEEPING_PERIOD_S
+from fxtsmc_tools.bag.storage import CHUNK_BYTES, CHUNK_MAX_AGE_S, BagMessage
 from fxtsmc_tools.processes import ProcessGroup
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,7 +33,16 @@ TOOLS_SRC = ROOT / "ros2_ws" / "src" / "fxtsmc_tools"
 DEMO = str(Path(__file__).with_name("bag_demo_publisher.py"))
 BAG = [sys.executable, "-m", "fxtsmc_tools.bag"]
 TICKS = 200  # 2 s of the demo at 100 Hz: 100 /joint_states, 100 commands, 200 /clock
-HOUSEKEEPING_PERIOD_S = 0.1  # recorder timer that closes stale chunks (recorder.py)
+# Timing is held against the sender's own clock (the demo's --sent-log, a player's DDS source
+# timestamps), never against how long the test waited, so a loaded machine cannot break it.
+# The upper bounds below only bound a failure: they are far above what a healthy run shows.
+DELIVERY_BOUND_S = 1.0  # a message reaches the recorder within this of being sent (~1 ms here)
+# A SIGKILL loses only the open chunk (storage.py): it closes by CHUNK_MAX_AGE_S after its first
+# message, looked at every HOUSEKEEPING_PERIOD_S, i.e. 0.6 s on the recorder's clock, and here
+# (far below CHUNK_BYTES) never by size. Against the sender's clock add the message's delivery and
+# the recorder's scheduling delay: SCHEDULING_SLACK_S, for a loaded machine.
+SCHEDULING_SLACK_S = 0.4
+SIGKILL_LOSS_BOUND_S = CHUNK_MAX_AGE_S + HOUSEKEEPING_PERIOD_S + SCHEDULING_SLACK_S  # 1.0 s
 
 
 def _env(domain: int | None = None) -> dict:
@@ -50,33 +61,69 @@ def _read_json_lines(stream) -> list[dict]:
     return [json.loads(line) for line in stream.splitlines() if line.startswith("{")]
 
 
-def _wait_for_line(process: subprocess.Popen, key: str, timeout_s: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        line = process.stdout.readline()
-        if not line:
-            raise AssertionError(f"process ended before printing {key}")
-        if line.startswith("{") and key in json.loads(line):
-            return
-    raise AssertionError(f"no {key} line within {timeout_s} s")
+def _wait_for_line(process: subprocess.Popen, key: str, timeout_s: float = 60.0) -> None:
+    """Until the process prints a JSON line holding `key` on stdout (a deadline, not a delay)."""
+    _wait_for_text(process.stdout, lambda line: line.startswith("{") and key in json.loads(line),
+                   f"a {key} line", timeout_s)
 
 
-def _wait_for_file(path: Path, timeout_s: float = 20.0) -> None:
+def _wait_for_text(stream, matches, what: str, timeout_s: float = 60.0) -> str:
+    """Read `stream` line by line until a line `matches`; that line. AssertionError at the
+    deadline. (A thread reads, as lines may wait in the stream's buffer, unseen by select.)"""
+    found: list[str] = []
+
+    def read() -> None:
+        for line in stream:
+            if matches(line):
+                found.append(line)
+                return
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(timeout_s)
+    if found:
+        return found[0]
+    raise AssertionError(f"no {what} within {timeout_s} s" if reader.is_alive()
+                         else f"process ended before printing {what}")
+
+
+def _wait_for_file(path: Path, timeout_s: float = 60.0) -> None:
     deadline = time.monotonic() + timeout_s
     while not path.exists() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert path.exists(), f"{path} not created within {timeout_s} s"
 
 
-def _record_demo(folder: Path, record_args: list[str], env: dict, *, ticks: int = TICKS):
-    """Record the demo traffic to `folder`; (published counts, recorder stderr, exit code)."""
+def _wait_until(condition, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+def _sent_span_s(sent_log: Path) -> float:
+    """How long the demo has been sending, by its own clock (0 before its first message)."""
+    if not sent_log.exists():
+        return 0.0
+    sent = [ns for times in demo.read_sent_log(sent_log).values() for ns in times]
+    return (max(sent) - min(sent)) / 1e9 if sent else 0.0
+
+
+def _record_demo(folder: Path, record_args: list[str], env: dict, sent_log: Path, *, ticks: int = TICKS):
+    """Record the demo traffic to `folder`; (published counts, recorder stderr, exit code).
+    The demo's send times go to `sent_log` (bag_demo_publisher.read_sent_log reads them)."""
     with ProcessGroup(env) as group:
         recorder = group.start("recorder", BAG + ["record", "-o", str(folder), *record_args],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         _wait_for_file(folder / f"{folder.name}_0.mcap")
-        publisher = group.start("publisher", [sys.executable, DEMO, "publish", "--ticks", str(ticks)],
-                                stdout=subprocess.PIPE, text=True)
-        out, _ = publisher.process.communicate(timeout=60)
+        # The demo starts once the recorder has matched it on every topic.
+        publisher = group.start("publisher", [sys.executable, DEMO, "publish", "--ticks", str(ticks),
+                                              "--sent-log", str(sent_log)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        out, pub_err = publisher.process.communicate(timeout=180)
+        assert publisher.process.returncode == 0, pub_err
         codes = group.stop(["recorder"], grace_s=10)
         _, err = recorder.process.communicate(timeout=10)
     return _read_json_lines(out)[-1], err, codes["recorder"]
@@ -86,20 +133,22 @@ def _record_demo(folder: Path, record_args: list[str], env: dict, *, ticks: int 
 def recorded(tmp_path_factory):
     """One recording of the demo traffic, named topics, finished with SIGINT."""
     folder = tmp_path_factory.mktemp("bags") / "demo"
+    sent_log = folder.with_name("sent.jsonl")
     counts, err, code = _record_demo(
-        folder, ["-s", "mcap", "/joint_states", "/effort_controller/commands", "/clock"], _env())
+        folder, ["-s", "mcap", "/joint_states", "/effort_controller/commands", "/clock"], _env(), sent_log)
     return {"folder": folder, "mcap": folder / "demo_0.mcap", "counts": counts, "stderr": err,
-            "code": code}
+            "code": code, "sent_ns": demo.read_sent_log(sent_log)}
 
 
-def _decoded_by_mcap_ros2(path: Path) -> dict[str, list]:
+def _decoded_by_mcap_ros2(path: Path, *, log_time_order: bool = True) -> dict[str, list]:
+    """topic -> [(mcap Message, decoded)], in log-time order or in the order in the file."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
     by_topic: dict[str, list] = {}
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=log_time_order):
             by_topic.setdefault(channel.topic, []).append((message, decoded))
     return by_topic
 
@@ -150,12 +199,17 @@ def test_every_message_equals_what_was_published_rosbags(recorded):
 
 
 def test_log_times_are_reception_times_in_order(recorded):
-    by_topic = _decoded_by_mcap_ros2(recorded["mcap"])
-    log_times = [m.log_time for m, _ in by_topic["/clock"]]
-    assert log_times == sorted(log_times)
-    # 200 /clock messages at 100 Hz: about 2 s between first and last reception.
-    assert 1.5e9 < log_times[-1] - log_times[0] < 4e9
-    assert all(m.publish_time <= m.log_time for m, _ in by_topic["/clock"])
+    """Held against the demo's own send times: sent <= publish_time (the DDS source timestamp,
+    stamped inside publish) <= log_time (reception) < sent + DELIVERY_BOUND_S."""
+    by_topic = _decoded_by_mcap_ros2(recorded["mcap"], log_time_order=False)  # as written
+    for topic, messages in by_topic.items():
+        sent = recorded["sent_ns"][topic]
+        assert len(sent) == len(messages) == recorded["counts"][topic]
+        log_times = [m.log_time for m, _ in messages]
+        assert log_times == sorted(log_times), topic  # written in the order received
+        for k, (message, _) in enumerate(messages):
+            assert sent[k] <= message.publish_time <= message.log_time, (topic, k)
+            assert message.log_time - sent[k] < DELIVERY_BOUND_S * 1e9, (topic, k)
 
 
 # --- recording: layout -------------------------------------------------------------------
@@ -251,44 +305,63 @@ def test_info_prints_rosbag2s_layout(recorded):
 
 # --- play --------------------------------------------------------------------------------
 
-def _play_into_listener(bag: Path, play_args: list[str], expected_count: int, env: dict) -> list[dict]:
+PLAY_DELAY_S = 0.5  # `play -d`: the player sleeps this long before its clock starts
+
+
+def _play_into_listener(bag: Path, play_args: list[str], expected_count: int, env: dict,
+                        ) -> tuple[list[dict], int]:
+    """The listener's lines for what the player sent, and the wall time (ns) the player was
+    started at: its playback clock starts PLAY_DELAY_S after that at the earliest."""
     with ProcessGroup(env) as group:
         listener = group.start("listener", [sys.executable, DEMO, "listen", "--count",
-                                            str(expected_count), "--timeout", "40"],
+                                            str(expected_count), "--timeout", "150"],
                                stdout=subprocess.PIPE, text=True)
         _wait_for_line(listener.process, "ready")
-        player = group.start("player", BAG + ["play", str(bag), "--wait-for-subscribers", "20", "-d", "0.5",
-                                           *play_args],
+        launched_ns = time.time_ns()
+        player = group.start("player", BAG + ["play", str(bag), "--wait-for-subscribers", "60",
+                                           "-d", str(PLAY_DELAY_S), *play_args],
                              stderr=subprocess.PIPE, text=True)
-        out, _ = listener.process.communicate(timeout=60)
+        out, _ = listener.process.communicate(timeout=180)
         _, err = player.process.communicate(timeout=60)
         assert player.process.returncode == 0, err
-    return [line for line in _read_json_lines(out) if "topic" in line]
+    return [line for line in _read_json_lines(out) if "topic" in line], launched_ns
 
 
 def test_play_reproduces_counts_stamps_values_and_timing(recorded, tmp_path):
     played_topics = ["/joint_states", "/effort_controller/commands"]
     count = sum(recorded["counts"][t] for t in played_topics)
-    heard = _play_into_listener(recorded["folder"], ["--topics", *played_topics, "--clock", "20"],
-                                count, _env())
+    heard, launched_ns = _play_into_listener(
+        recorded["folder"], ["--topics", *played_topics, "--clock", "20"], count, _env())
     by_topic: dict[str, list[dict]] = {}
     for line in heard:
         by_topic.setdefault(line["topic"], []).append(line)
     for topic in played_topics:
         values = [line["values"] for line in by_topic[topic]]
         assert values == [demo.expected(topic, k) for k in range(recorded["counts"][topic])]
-    # Original timing: 100 /joint_states at 50 Hz span ~2 s (1.98 s recorded).
-    received = [line["received_ns"] for line in by_topic["/joint_states"]]
-    assert 1.5e9 < received[-1] - received[0] < 2.6e9
-    # --clock 20: the player's /clock carries playback (bag) time, non-decreasing.
-    clocks = [c["values"]["clock"] for c in by_topic.get("/clock", [])]
-    assert len(clocks) >= 20  # ~2 s at 20 Hz
-    clock_ns = [s * 1_000_000_000 + n for s, n in clocks]
-    assert clock_ns == sorted(clock_ns)
     with open(recorded["folder"] / "metadata.yaml") as meta:
         info = yaml.safe_load(meta)["rosbag2_bagfile_information"]
     start = info["starting_time"]["nanoseconds_since_epoch"]
-    assert start <= clock_ns[0] and clock_ns[-1] <= start + info["duration"]["nanoseconds"] + 2e8
+    earliest_ns = launched_ns + PLAY_DELAY_S * 1e9  # the player's clock started after this
+    # Original timing, held against the player's own send times (DDS source timestamps): message
+    # k goes out no earlier than its log time's offset in the bag after the playback start (exact,
+    # whatever the load), and on schedule: every message equally late, to within half the
+    # recorded span (1.98 s of /joint_states, which the demo sent over 1.98 s, see
+    # test_log_times_...), where sending them all at once would spread them over the whole span.
+    recorded_by_topic = _decoded_by_mcap_ros2(recorded["mcap"])
+    for topic in played_topics:
+        log_times = [m.log_time for m, _ in recorded_by_topic[topic]]
+        lateness = [line["source_ns"] - (earliest_ns + t - start)
+                    for line, t in zip(by_topic[topic], log_times, strict=True)]
+        assert min(lateness) >= 0, topic
+        assert max(lateness) - min(lateness) < (log_times[-1] - log_times[0]) / 2, topic
+    # --clock 20: the player's /clock carries playback (bag) time: non-decreasing, from the bag's
+    # start, and never ahead of the time the player has been playing when it sent it.
+    clocks = by_topic.get("/clock", [])
+    assert len(clocks) >= 20  # about 40: 1.98 s at 20 Hz, best effort
+    clock_ns = [c["values"]["clock"][0] * 1_000_000_000 + c["values"]["clock"][1] for c in clocks]
+    assert clock_ns == sorted(clock_ns)
+    for c, line in zip(clock_ns, clocks):
+        assert start <= c <= start + (line["source_ns"] - earliest_ns)
 
 
 def _write_rosbags_bag(folder: Path, topic: str, msgtype: str, messages: list, msgdef=None) -> None:
@@ -325,7 +398,7 @@ def test_play_a_bag_written_by_rosbags(tmp_path):
             effort=np.array(v["effort"])))
     folder = tmp_path / "from_rosbags"
     _write_rosbags_bag(folder, "/joint_states", "sensor_msgs/msg/JointState", messages)
-    heard = _play_into_listener(folder, [], count, _env())
+    heard, _ = _play_into_listener(folder, [], count, _env())
     assert [line["values"] for line in heard] == [demo.joint_state(k) for k in range(count)]
 
 
@@ -337,20 +410,24 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_completes(tmp_path):
 
     folder = tmp_path / "killed"
     mcap_path = folder / "killed_0.mcap"
+    sent_log = tmp_path / "sent.jsonl"
     with ProcessGroup(_env()) as group:
         recorder = group.start("recorder", BAG + ["record", "-a", "-o", str(folder)],
                                stderr=subprocess.DEVNULL)
         _wait_for_file(mcap_path)
-        publisher = group.start("publisher", [sys.executable, DEMO, "publish", "--ticks", "600"],
+        # 6 s of traffic; the recorder is killed once the demo has sent for 2 s by its own clock.
+        publisher = group.start("publisher", [sys.executable, DEMO, "publish", "--ticks", "600",
+                                              "--sent-log", str(sent_log)],
                                 stdout=subprocess.PIPE, text=True)
         _wait_for_line(publisher.process, "started")
-        time.sleep(2.0)
+        assert _wait_until(lambda: _sent_span_s(sent_log) >= 2.0, 120.0), "the demo stopped sending"
         killed_at_ns = time.time_ns()
         recorder.process.send_signal(signal.SIGKILL)
         recorder.process.wait(timeout=10)
         group.stop()
         publisher.process.communicate(timeout=10)
     assert not (folder / "metadata.yaml").exists()
+    sent_ns = demo.read_sent_log(sent_log)
 
     # Readable as it is: a streaming MCAP reader yields the complete chunks, then hits the cut.
     streamed = []
@@ -387,12 +464,16 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_completes(tmp_path):
     for topic in demo.TOPICS:  # a gap-free prefix of what was published, values intact
         for k, (_, decoded) in enumerate(by_topic[topic]):
             assert _values(topic, decoded) == demo.expected(topic, k)
-    # Loss bound: only the open chunk is lost, i.e. messages received in the last
-    # CHUNK_MAX_AGE_S + one housekeeping period before the kill (here far below 128 KiB).
-    last_clock_ns = by_topic["/clock"][-1][0].log_time
-    bound_ns = (CHUNK_MAX_AGE_S + HOUSEKEEPING_PERIOD_S + 0.2) * 1e9  # + 0.2 s scheduling slack
-    print(f"SIGKILL loss window: {(killed_at_ns - last_clock_ns) / 1e9:.3f} s")
-    assert killed_at_ns - last_clock_ns <= bound_ns
+    # Loss bound: only the open chunk is lost. Every message the demo sent more than
+    # SIGKILL_LOSS_BOUND_S before the kill is in the bag; the first one missing was sent after.
+    recorded_bytes = sum(len(m.data) for messages in by_topic.values() for m, _ in messages)
+    bytes_per_s = recorded_bytes / _sent_span_s(sent_log)
+    assert bytes_per_s * SIGKILL_LOSS_BOUND_S < CHUNK_BYTES  # here time, not size, closes chunks
+    first_lost_ns = min((sent_ns[topic][len(by_topic[topic])] for topic in demo.TOPICS
+                         if len(by_topic[topic]) < len(sent_ns[topic])), default=killed_at_ns)
+    print(f"SIGKILL loss window (kill - send time of the first message lost): "
+          f"{(killed_at_ns - first_lost_ns) / 1e9:.3f} s")
+    assert killed_at_ns - first_lost_ns <= SIGKILL_LOSS_BOUND_S * 1e9
 
 
 def test_sigterm_finishes_the_bag(tmp_path):
@@ -400,8 +481,9 @@ def test_sigterm_finishes_the_bag(tmp_path):
     with ProcessGroup(_env()) as group:
         recorder = group.start("recorder", BAG + ["record", "-o", str(folder), "/clock"],
                                stderr=subprocess.PIPE, text=True)
-        _wait_for_file(folder / "terminated_0.mcap")
-        time.sleep(0.5)
+        # rosbag2's "Listening for topics..." comes once SIGINT and SIGTERM finish the bag.
+        _wait_for_text(recorder.process.stderr, lambda line: "Listening for topics..." in line,
+                       "Listening for topics...")
         recorder.process.send_signal(signal.SIGTERM)
         _, err = recorder.process.communicate(timeout=20)
     assert recorder.process.returncode == 0, err

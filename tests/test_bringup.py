@@ -1,5 +1,10 @@
 """`fxtsmc bringup` through real processes and real DDS: the same numbers as the in-process loop,
-a bag the report reads back to the same numbers, and no orphans on a crash or a Ctrl-C."""
+a bag the report reads back to the same numbers, and no orphans on a crash or a Ctrl-C.
+
+The recorded run is `make demo`'s configuration (lockstep, control 1 kHz, physics 10 kHz, the
+whole 10 s). Nothing waits a fixed time: a crash or a Ctrl-C "mid-run" is sent once a probe
+hears the plant's /clock past MID_RUN_S of sim time, i.e. by the run's own clock.
+"""
 
 import json
 import os
@@ -16,31 +21,72 @@ import yaml
 from conftest import fresh_domain_id
 
 RATE = "1000"  # control = physics = 1 kHz: 10 000 lockstep steps, about half a minute here
+DEMO_RATES = ("--control-rate", "1000", "--physics-rate", "10000")  # the Makefile's `demo`
+STEPS = 10_000  # paper68's 10 s at 1 kHz control
+MID_RUN_S = 0.5  # sim time: the run has started and is far from its 10 s horizon
+DEADLINE_S = 120.0  # wall, for one wait (bounds a failure only)
 METRIC_KEYS = ("rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm", "peak_torque_steady_nm",
                "settling_time_s")
 
 
-def _processes_in_domain(domain: str) -> list[int]:
-    """PIDs of live processes (not zombies) whose environment has ROS_DOMAIN_ID=domain."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+def _tagged(env: dict) -> tuple[dict, str]:
+    """env with a tag of its own, which every process the bring-up starts inherits: the orphan
+    checks look for that tag, not for the domain, which a concurrent test run elsewhere on the
+    machine may draw too (conftest.fresh_domain_id: 100 domains)."""
+    tag = f"FXTSMC_TEST_RUN={os.getpid()}-{time.monotonic_ns()}"
+    name, value = tag.split("=")
+    return dict(env, **{name: value}), tag
+
+
+def _processes_with(entry: str) -> list[int]:
+    """PIDs of live processes (not zombies) whose environment has `entry` (NAME=value)."""
+    found, entry_bytes = [], entry.encode()
+    for process in Path("/proc").iterdir():
+        if not process.name.isdigit() or int(process.name) == os.getpid():
             continue
         try:
-            environ = (entry / "environ").read_bytes().split(b"\0")
-            state = (entry / "stat").read_text().split()[2]
+            environ = (process / "environ").read_bytes().split(b"\0")
+            state = (process / "stat").read_text().split()[2]
         except OSError:
             continue
-        if f"ROS_DOMAIN_ID={domain}".encode() in environ and state != "Z":
-            found.append(int(entry.name))
+        if entry_bytes in environ and state != "Z":
+            found.append(int(process.name))
     return found
 
 
-def _wait_for_no_processes(domain: str, timeout_s: float = 15.0) -> list[int]:
+def _wait_for_no_processes(entry: str, timeout_s: float = 15.0) -> list[int]:
     deadline = time.monotonic() + timeout_s
-    while (left := _processes_in_domain(domain)) and time.monotonic() < deadline:
+    while (left := _processes_with(entry)) and time.monotonic() < deadline:
         time.sleep(0.1)
     return left
+
+
+def _wait_for_sim_time(env, t_s: float, process: subprocess.Popen, timeout_s: float = DEADLINE_S) -> int:
+    """Spin a probe in env's domain until the plant's /clock reaches t_s (or the bring-up
+    exits, or the deadline); the last clock heard, in ns."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+
+    from fxtsmc_msgs_py import interface as fx
+
+    heard = [-1]
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+    try:
+        node = rclpy.create_node("fxtsmc_test_clock_probe", context=context)
+        node.create_subscription(Clock, fx.TOPIC_CLOCK, lambda m: heard.append(fx.ns_from_stamp(m.clock)),
+                                 fx.STREAM_QOS)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + timeout_s
+        while heard[-1] < fx.time_to_ns(t_s) and process.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    return heard[-1]
 
 
 def _bringup(env, *args, **popen):
@@ -50,12 +96,12 @@ def _bringup(env, *args, **popen):
 
 @pytest.fixture(scope="module")
 def paper68_run(tmp_path_factory):
-    """One recorded lockstep bring-up of paper68 at 1 kHz: (live JSON, bag folder, stderr, env)."""
+    """One recorded lockstep bring-up of paper68 as `make demo` runs it (control 1 kHz, physics
+    10 kHz): (live JSON, bag folder, stderr, env)."""
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(fresh_domain_id()))
     folder = tmp_path_factory.mktemp("bringup")
     bag = folder / "paper68-run"
-    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--json", "-o", str(bag),
-                       "--plots", str(folder / "figures"))
+    process = _bringup(env, *DEMO_RATES, "--json", "-o", str(bag), "--plots", str(folder / "figures"))
     try:
         out, err = process.communicate(timeout=600)
     finally:
@@ -65,18 +111,57 @@ def paper68_run(tmp_path_factory):
 
 
 def test_bringup_gives_the_in_process_numbers_bit_for_bit(paper68_run):
+    """`make demo`'s run prints the metrics `fxtsmc simulate` prints at the same rates."""
     live, _, err, env = paper68_run
     simulate = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", "paper68",
-                               "--control-rate", RATE, "--physics-rate", RATE, "--json"],
-                              env=env, capture_output=True, text=True, timeout=300)
+                               *DEMO_RATES, "--json"], env=env, capture_output=True, text=True, timeout=300)
+    assert simulate.returncode == 0, simulate.stderr
     in_process = json.loads(simulate.stdout)
     # Lockstep with the trajectory on the physics time grid: the same floats as the in-process
     # loop, so every metric is equal bit for bit.
     for key in METRIC_KEYS:
         assert live[key] == in_process[key], key
-    assert live["steps"] == 10_000 and live["exit_codes"] == {"plant": 0, "controller": 0, "trajectory": 0,
-                                                               "recorder": 0}
+    assert (live["control_rate_hz"], live["physics_rate_hz"]) == (1000.0, 10000.0)
+    assert live["steps"] == STEPS and live["exit_codes"] == {"plant": 0, "controller": 0, "trajectory": 0,
+                                                              "recorder": 0}
     assert "Traceback" not in err and "t =" in err  # the progress line
+
+
+def test_the_demo_run_holds_the_in_process_floats_bit_for_bit(paper68_run):
+    """Every state, torque and law term of `make demo`'s run, read back from its bag, equals
+    `run_closed_loop` at the same rates as a float: q, q̇ and the applied τ (/joint_states),
+    s and k (the controller's diagnostics), over the whole 10 s."""
+    import numpy as np
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from fxtsmc_msgs_py import interface as fx
+    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_sim.scenarios import get_scenario
+    from fxtsmc_tools.bag.storage import open_bag
+
+    _, bag, _, _ = paper68_run
+    states, diagnostics = {}, {}  # stamp -> the first message with it (a republished state keeps its stamp)
+    for message in open_bag(str(bag)).messages([fx.TOPIC_JOINT_STATES, fx.TOPIC_DIAGNOSTICS]):
+        if message.topic == fx.TOPIC_JOINT_STATES:
+            msg = deserialize_message(message.data, JointState)
+            states.setdefault(fx.ns_from_stamp(msg.header.stamp), msg)
+        else:
+            blocks = fx.decode_blocks(deserialize_message(message.data, Float64MultiArray))
+            diagnostics.setdefault(fx.time_to_ns(float(blocks["t"][0])), blocks)
+    tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=1000.0, physics_rate_hz=10000.0)
+    stamps = [fx.time_to_ns(k / 1000.0) for k in range(STEPS + 1)]  # states 0..10 000, the last at the horizon
+    assert tape.t.size == STEPS and sorted(states) == stamps and sorted(diagnostics) == stamps
+    graph = [fx.joint_state_from_msg(states[ns], ("joint1", "joint2", "joint3")) for ns in stamps]
+    assert np.array_equal([sample.q for sample in graph[:-1]], tape.q)
+    assert np.array_equal([sample.q_dot for sample in graph[:-1]], tape.q_dot)
+    assert np.array_equal([sample.effort for sample in graph[1:]], tape.tau)  # τ applied over step k
+    blocks = [diagnostics[ns] for ns in stamps[:-1]]
+    assert np.array_equal([b["s"] for b in blocks], tape.s)
+    assert np.array_equal([b["k"][0] for b in blocks], tape.k)
+    assert np.array_equal([b["tau"] for b in blocks], tape.tau)  # the command each state got
+    assert all(b["theorem_ok"][0] == 1.0 and b["bad_joint_states"][0] == 0.0 for b in blocks)
 
 
 def test_a_comparison_law_through_the_graph_matches_the_in_process_tables(ros_env, tmp_path):
@@ -103,7 +188,7 @@ def test_a_comparison_law_through_the_graph_matches_the_in_process_tables(ros_en
 
 
 def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
-    live, bag, _, env = paper68_run
+    live, bag, err, env = paper68_run
     assert live["report_matches_live"] is True and len(live["figures"]) == 7
     report = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "report", str(bag), "--json"],
                             env=env, capture_output=True, text=True, timeout=300)
@@ -113,11 +198,14 @@ def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
         assert result[key] == live[key], key
     # Every topic of the graph: states 0..10 000 and an answer to each (the answer to the
     # horizon state is recorded, never applied, and left out of the metrics); the references are
-    # sent a step ahead, but none past the horizon, so one per state.
+    # sent a step ahead, but none past the horizon, so one per state. (A state the plant
+    # republishes, when no answer came within its republish_timeout_s, adds one of each; the
+    # stamps are checked in test_the_demo_run_holds_the_in_process_floats_bit_for_bit.)
     counts = result["message_counts"]
     for topic in ("/fxtsmc_controller/diagnostics", "/effort_controller/commands", "/joint_states", "/reference",
                   "/clock", "/perturbation"):
-        assert counts[topic] == 10_001, topic
+        assert counts[topic] == STEPS + 1 or (counts[topic] > STEPS + 1 and "republishing" in err), (
+            topic, counts[topic])
     assert "/parameter_events" in counts
     parameters = yaml.safe_load((bag / "parameters.yaml").read_text())
     assert parameters["fxtsmc_controller"]["ros__parameters"]["k_s"] == [200.0, 100.0, 35.0]
@@ -127,7 +215,7 @@ def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
 def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run):
     """Play /joint_states of the recorded run into a fresh graph with no controller (another
     domain): the same count, stamps and values as recorded."""
-    _, bag, _, _ = paper68_run
+    _, bag, err, _ = paper68_run
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
@@ -167,7 +255,7 @@ def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run):
     finally:
         listener.kill()
     replayed = [tuple(x) for x in json.loads(out)]
-    assert len(replayed) == len(recorded) == 10_001
+    assert len(recorded) == STEPS + 1 or (len(recorded) > STEPS + 1 and "republishing" in err)  # see above
     assert replayed == [tuple(x) for x in recorded]
 
 
@@ -196,17 +284,18 @@ def test_report_bad_input_is_a_clear_error(paper68_run, tmp_path):
 
 
 def test_a_dying_node_fails_the_bringup_and_leaves_no_orphans(ros_env):
-    domain = ros_env["ROS_DOMAIN_ID"]
-    process = _bringup(ros_env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record")
+    env, tag = _tagged(ros_env)
+    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record")
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + DEADLINE_S
         controller = []
-        while not controller and time.monotonic() < deadline:
-            controller = [pid for pid in _processes_in_domain(domain)
+        while not controller and time.monotonic() < deadline and process.poll() is None:
+            controller = [pid for pid in _processes_with(tag)
                           if b"controller_node" in Path(f"/proc/{pid}/cmdline").read_bytes()]
-            time.sleep(0.2)
+            time.sleep(0.2)  # polling
         assert controller, "the controller never started"
-        time.sleep(3.0)  # mid-run
+        mid_run_ns = _wait_for_sim_time(ros_env, MID_RUN_S, process)
+        assert MID_RUN_S <= mid_run_ns / 1e9 < 10.0 and process.poll() is None, (mid_run_ns, process.poll())
         os.kill(controller[0], signal.SIGKILL)
         out, err = process.communicate(timeout=120)
     finally:
@@ -214,21 +303,20 @@ def test_a_dying_node_fails_the_bringup_and_leaves_no_orphans(ros_env):
     assert process.returncode == 3
     assert "controller exited with -9" in err and "every process it started is stopped" in err
     assert "Traceback" not in err
-    assert _wait_for_no_processes(domain) == []
+    assert _wait_for_no_processes(tag) == []
 
 
 def test_ctrl_c_stops_every_process(ros_env):
-    domain = ros_env["ROS_DOMAIN_ID"]
-    process = _bringup(ros_env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record")
+    env, tag = _tagged(ros_env)
+    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record")
     try:
-        deadline = time.monotonic() + 120
-        while len(_processes_in_domain(domain)) < 4 and time.monotonic() < deadline:
-            time.sleep(0.2)
-        time.sleep(3.0)
+        mid_run_ns = _wait_for_sim_time(ros_env, MID_RUN_S, process)
+        assert MID_RUN_S <= mid_run_ns / 1e9 < 10.0 and process.poll() is None, (mid_run_ns, process.poll())
+        assert len(_processes_with(tag)) == 4  # the bring-up and its three nodes
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=120)
     finally:
         process.kill()
     assert process.returncode == 130, err[-2000:]
     assert "interrupted" in err and "Traceback" not in err
-    assert _wait_for_no_processes(domain) == []
+    assert _wait_for_no_processes(tag) == []

@@ -12,14 +12,8 @@ from fxtsmc_sim.scenarios import get_scenario
 TOLERANCE_RAD = 1e-3
 
 
-@pytest.fixture(scope="module")
-def paper68_10khz():
-    return run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=10_000, physics_rate_hz=10_000)
-
-
-@pytest.fixture(scope="module")
-def paper69_10khz():
-    return run_closed_loop(scenario=get_scenario("paper69"), control_rate_hz=10_000, physics_rate_hz=10_000)
+# paper68_10khz, paper69_10khz: the session's tapes (conftest.py, shared with test_readme_numbers.py):
+# control and physics at 10 kHz, 10 s, each run once per session.
 
 
 def test_paper68_tape_starts_at_the_initial_error(paper68_10khz):
@@ -59,11 +53,45 @@ def test_runs_are_exactly_repeatable():
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 
 
-def test_control_is_held_between_samples():
-    tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=100, physics_rate_hz=1000,
-                           duration_s=0.1)
-    assert tape.t.size == 10 and tape.physics_rate_hz == 1000
-    np.testing.assert_allclose(np.diff(tape.t), 0.01)
+def test_control_is_held_between_samples(monkeypatch):
+    # README "Reference, perturbation, scenarios": the plant adds τ (held between commands,
+    # saturated), τ_p and −Dq̇ at each step; "the law is sampled at the control rate and its
+    # torque held". At make demo's rates (control 1 kHz, physics 10 kHz) record what the plant
+    # hands PyBullet at each physics step, forces = (τ − D q̇) + τ_p with the q̇ it last read,
+    # and recover the τ that acted: it must be the tape's τ_k on all 10 steps of period k.
+    import fxtsmc_sim.plant as plant_module
+    from fxtsmc_sim.closed_loop import perturbation_table
+
+    pybullet = plant_module.pybullet
+    real_states, real_motors = pybullet.getJointStates, pybullet.setJointMotorControlArray
+    last_q_dot, steps = [], []  # steps: (q̇ last read, forces) per physics step
+
+    def get_joint_states(*args, **kwargs):
+        states = real_states(*args, **kwargs)
+        last_q_dot[:] = [state[1] for state in states]
+        return states
+
+    def set_joint_motor_control_array(body, joints, mode, *args, **kwargs):
+        if mode == pybullet.TORQUE_CONTROL:
+            steps.append((list(last_q_dot), list(kwargs["forces"])))
+        return real_motors(body, joints, mode, *args, **kwargs)
+
+    monkeypatch.setattr(pybullet, "getJointStates", get_joint_states)
+    monkeypatch.setattr(pybullet, "setJointMotorControlArray", set_joint_motor_control_array)
+    scenario = get_scenario("paper68")
+    tape = run_closed_loop(scenario=scenario, control_rate_hz=1000, physics_rate_hz=10_000, duration_s=0.5)
+    monkeypatch.undo()
+    assert tape.t.size == 500 and tape.physics_rate_hz == 10_000
+    np.testing.assert_allclose(np.diff(tape.t), 1e-3)
+    assert len(steps) == 500 * 10
+    q_dot, forces = (np.array(x) for x in zip(*steps))
+    tau_p = perturbation_table(scenario.perturbation, len(steps), 1e-4)
+    applied = (forces - tau_p) + q_dot * np.asarray(scenario.robot.damping)  # τ, to rounding
+    held = np.repeat(tape.tau, 10, axis=0)  # τ_k on every physics step of period k
+    np.testing.assert_allclose(applied, held, rtol=0, atol=1e-9)  # |τ| ≤ 1000 N·m: ulps ~1e-13
+    # ... while from one period to the next the law's torque does move (far beyond 1e-9 N·m, in
+    # 88 % of the periods of this run), so a change within a period would show.
+    assert np.mean(np.any(np.abs(np.diff(tape.tau, axis=0)) > 1e-3, axis=1)) > 0.8
 
 
 def test_gains_change_the_result():
@@ -148,11 +176,11 @@ def test_one_sample_at_a_time_gives_the_floats_of_add(paper68_10khz):
 
     tape = paper68_10khz
     by_add, by_sample = MetricsAccumulator(3), MetricsAccumulator(3)
-    e = tape.e.copy()
+    e, e_dot = tape.e.copy(), tape.e_dot  # e_dot is computed per access: once, not per sample
     e[5000, 1] = np.nan  # a NaN: neither path counts it outside the tolerance
     for i in range(tape.t.size):
-        by_add.add(tape.t[i], e[i], tape.e_dot[i], tape.tau[i])
-        by_sample.add_sample(tape.t[i], e[i], tape.e_dot[i], tape.tau[i])
+        by_add.add(tape.t[i], e[i], e_dot[i], tape.tau[i])
+        by_sample.add_sample(tape.t[i], e[i], e_dot[i], tape.tau[i])
     assert by_sample.result() == by_add.result()
     assert by_sample.sample_count == by_add.sample_count == tape.t.size
 

@@ -3,6 +3,18 @@
 The plant, trajectory and controller nodes run as subprocesses; an rclpy node in the test
 listens and talks to them. The lockstep run must reproduce `run_closed_loop` exactly: the same
 float operations happen in the same order, and float64 survives the messages unchanged.
+
+No test waits a fixed time for the graph to be ready or for something not to happen. Matching
+is read where it decides delivery, on the writer's side: a probe's publisher counts the
+subscriptions it has matched, and the plant starts only once its /joint_states writer has
+matched `min_subscribers` readers. Where the writer is in another process (the controller's
+diagnostics and commands, the trajectory's references), readiness is a first message: the
+probe sends inputs at stamps outside the test's until it hears an answer, then waits for the
+answer to the last one sent, so nothing of that warm-up is still in flight (one writer to one
+reader, reliable: delivered in order). Absence is read from the node's own counters (the
+controller's diagnostics count its commands) or from a later message that must come next.
+Deadlines only bound a failure; the one fixed wait is the nodes' warning throttle (a second
+warning from the same line is logged only WARN_PERIOD_S after the first).
 """
 
 import math
@@ -32,9 +44,13 @@ from fxtsmc_sim.scenarios import get_scenario
 
 RATE_HZ = 1000.0  # control = physics, as the brief asks
 DURATION_S = 0.3  # 300 control steps: short on 2 cores, long enough to leave the initial error
-TIMEOUT_S = 60.0  # wall, for a whole run; a healthy one takes a few seconds
-SETTLE_S = 1.0  # wall, after both ends of a subscription see each other in the graph
+TIMEOUT_S = 120.0  # wall, for a whole run; a healthy one takes a few seconds
+DEADLINE_S = 60.0  # wall, for one wait; a healthy one takes milliseconds (bounds a failure only)
+RETRY_S = 0.25  # wall: a warm-up input is sent again when no answer came within this (harmless)
+WARM_UP_NS = 1000 * 1_000_000_000  # warm-up stamps from 1000 s on: after every stamp of these tests
+WARN_PERIOD_S = 2.0  # the nodes' warning throttle (plant_node.WARN_PERIOD_S, controller_node.WARN_PERIOD_S)
 JOINTS = ("joint1", "joint2", "joint3")
+THEOREM_WARNING = "gains accepted, but outside Theorem 1: "  # controller_node._check_theorem
 PAPER_YAML = Path(__file__).resolve().parents[1] / "config" / "paper.yaml"
 
 
@@ -77,11 +93,49 @@ def spin_until(executor, done, timeout_s: float) -> bool:
     return done()
 
 
-def call(executor, client, request, timeout_s: float = 20.0):
+def call(executor, client, request, timeout_s: float = DEADLINE_S):
     assert client.wait_for_service(timeout_sec=timeout_s), f"{client.srv_name} not available"
     future = client.call_async(request)
     assert spin_until(executor, future.done, timeout_s), f"{client.srv_name} did not answer"
     return future.result()
+
+
+def warm_up(executor, publish, heard, timeout_s: float = DEADLINE_S) -> int:
+    """Readiness by a first message. `publish(t_ns)` sends an input stamped t_ns (from
+    WARM_UP_NS on); `heard()` gives, per output the probe listens to, the warm-up stamps heard on
+    it. Inputs go out (one per RETRY_S) until every output has been heard once, so every writer
+    has matched the probe's reader; then the answers to the last input sent must all come.
+    Returns that input's stamp. The probe's readers are first seen matched from their side, as
+    a first guess of when to send."""
+    deadline = time.monotonic() + timeout_s
+    t_ns = WARM_UP_NS
+    publish(t_ns)
+    while not spin_until(executor, lambda: all(heard()), RETRY_S):
+        assert time.monotonic() < deadline, f"no answer to {(t_ns - WARM_UP_NS) // 1_000_000 + 1} warm-up inputs"
+        t_ns += 1_000_000
+        publish(t_ns)
+    assert spin_until(executor, lambda: all(t_ns in stamps for stamps in heard()), timeout_s), (
+        "the answer to the last warm-up input did not come")
+    return t_ns
+
+
+def log_lines(path: Path, text: str) -> list[str]:
+    """The lines of a node's log (stdout and stderr) that contain `text`."""
+    return [line for line in path.read_text(errors="replace").splitlines() if text in line]
+
+
+def wait_for_log(executor, path: Path, text: str, count: int = 1, timeout_s: float = DEADLINE_S) -> list[str]:
+    """Spin until `text` is in `count` lines of the log; those lines."""
+    assert spin_until(executor, lambda: len(log_lines(path, text)) >= count, timeout_s), (
+        f"{path.name}: {count} line(s) with {text!r} expected, got: {log_lines(path, text)}")
+    return log_lines(path, text)
+
+
+def past_the_warning_throttle(executor) -> None:
+    """Wait out the nodes' warning throttle (counted from when the test saw the last warning,
+    which is after the node logged it): the next refusal is logged again. A longer wait on a
+    loaded machine changes nothing."""
+    spin_until(executor, lambda: False, WARN_PERIOD_S)
 
 
 @pytest.mark.parametrize("physics_rate_hz, lead_s", [(RATE_HZ, 0.0), (10 * RATE_HZ, 1.0 / RATE_HZ)],
@@ -92,6 +146,10 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path,
     diagnostics_sub = node.create_subscription(
         Float64MultiArray, fx.TOPIC_DIAGNOSTICS,
         lambda m: diagnostics.setdefault(fx.time_to_ns(fx.decode_blocks(m)["t"][0]), m), fx.STREAM_QOS)
+    node.create_subscription(JointState, fx.TOPIC_JOINT_STATES,
+                             lambda m: states.setdefault(fx.ns_from_stamp(m.header.stamp), m), fx.STREAM_QOS)
+    state_pub = node.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.STREAM_QOS)  # warm-up only
+    reference_pub = node.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
     rate = f"{RATE_HZ}"
     processes = []
     try:
@@ -101,26 +159,35 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path,
         # time_grid_hz = physics rate: the reference is sampled at step·(1/f), as in-process.
         processes.append(start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
                                "-p", f"time_grid_hz:={physics_rate_hz}", "-p", f"lead_s:={lead_s}"))
+        # min_subscribers 2: state 0 goes out once the plant's writer has matched the
+        # controller's reader and this probe's, so the probe misses no state from t = 0.
         processes.append(start("fxtsmc_sim.plant_node", ros_env, tmp_path,
                                "-p", "scenario:=paper68", "-p", f"physics_rate_hz:={physics_rate_hz}",
                                "-p", f"control_rate_hz:={rate}", "-p", f"duration_s:={DURATION_S}",
-                               "-p", "autostart:=false"))
-        states_sub = node.create_subscription(JointState, fx.TOPIC_JOINT_STATES,
-                                              lambda m: states.setdefault(fx.ns_from_stamp(m.header.stamp), m),
-                                              fx.STREAM_QOS)
-        # Start the plant once this probe hears the controller and the plant, plus a settling
-        # time for the publishers' side of discovery, so it misses no message from t = 0.
-        assert spin_until(executor, lambda: diagnostics_sub.get_publisher_count() and
-                          states_sub.get_publisher_count(), 20.0)
-        spin_until(executor, lambda: False, SETTLE_S)
+                               "-p", "autostart:=false", "-p", "min_subscribers:=2"))
+        # The probe's warm-up writers matched at the controller (/joint_states: the probe's own
+        # subscription counts too) ...
+        assert spin_until(executor, lambda: state_pub.get_subscription_count() >= 2
+                          and reference_pub.get_subscription_count() >= 1
+                          and diagnostics_sub.get_publisher_count() >= 1, DEADLINE_S)
+
+        def publish(t_ns):
+            reference_pub.publish(fx.reference_msg(JOINTS, *REFERENCE.sample(t_ns / 1e9), t_ns))
+            state_pub.publish(fx.joint_state_msg(JOINTS, np.zeros(3), np.zeros(3), np.zeros(3), t_ns))
+
+        # ... and the controller's diagnostics writer matched at the probe: a warm-up answer heard.
+        # (The plant drops the warm-up commands: not started yet, or not the answer it waits for.)
+        warm_up(executor, publish, lambda: [{ns for ns in diagnostics if ns >= WARM_UP_NS}])
         call(executor, node.create_client(Trigger, "/fxtsmc_plant/start"), Trigger.Request())
         final_ns = fx.time_to_ns(DURATION_S)
-        assert spin_until(executor, lambda: final_ns in states, TIMEOUT_S), (
-            f"the run did not reach {DURATION_S} s; got {len(states)} states")
+        assert spin_until(executor, lambda: final_ns in states and final_ns in diagnostics, TIMEOUT_S), (
+            f"the run did not reach {DURATION_S} s; got {len(states)} states, {len(diagnostics)} diagnostics")
         wall_s = time.monotonic() - wall_start
-        spin_until(executor, lambda: final_ns in diagnostics, 5.0)  # the controller answers it too
     finally:
         stop(processes)
+    for heard in (states, diagnostics):  # the warm-up's
+        for ns in [ns for ns in heard if ns >= WARM_UP_NS]:
+            del heard[ns]
     tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=RATE_HZ,
                            physics_rate_hz=physics_rate_hz, duration_s=DURATION_S)
     stamps = [fx.time_to_ns(k / RATE_HZ) for k in range(tape.t.size + 1)]
@@ -155,18 +222,28 @@ def get_double_array(executor, client, name: str) -> list[float]:
 
 
 class ControllerDriver:
-    """The probe in the plant's and the trajectory's place, for one controller process."""
+    """The probe in the plant's and the trajectory's place, for one controller process.
 
-    def __init__(self, node, executor):
-        self.executor, self.commands, self.diagnostics = executor, [], []
-        node.create_subscription(Float64MultiArray, fx.TOPIC_COMMANDS, self.commands.append, fx.STREAM_QOS)
-        diagnostics_sub = node.create_subscription(
-            Float64MultiArray, fx.TOPIC_DIAGNOSTICS, self.diagnostics.append, fx.STREAM_QOS)
+    `commands_before` is the controller's own command count after the warm-up (its diagnostics
+    count every command it sends); the warm-up's messages are not in `commands`/`diagnostics`."""
+
+    def __init__(self, node, executor, log: Path):
+        self.executor, self.log, self.commands, self.diagnostics = executor, log, [], []
+        readers = [node.create_subscription(Float64MultiArray, topic, received.append, fx.STREAM_QOS)
+                   for topic, received in ((fx.TOPIC_COMMANDS, self.commands),
+                                           (fx.TOPIC_DIAGNOSTICS, self.diagnostics))]
         self.state_pub = node.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.STREAM_QOS)
         self.reference_pub = node.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
-        matched = (self.state_pub.get_subscription_count, self.reference_pub.get_subscription_count,
-                   diagnostics_sub.get_publisher_count)
-        assert spin_until(executor, lambda: all(count() for count in matched), 20.0)
+        assert spin_until(executor, lambda: self.state_pub.get_subscription_count()
+                          and self.reference_pub.get_subscription_count()
+                          and all(reader.get_publisher_count() for reader in readers), DEADLINE_S)
+        last_ns = warm_up(executor, self.publish, lambda: [
+            {fx.command_from_msg(m, 3)[1] for m in self.commands},
+            {fx.time_to_ns(fx.decode_blocks(m)["t"][0]) for m in self.diagnostics}])
+        last = next(m for m in self.diagnostics if fx.time_to_ns(fx.decode_blocks(m)["t"][0]) == last_ns)
+        self.commands_before = int(fx.decode_blocks(last)["commands"][0])
+        self.commands.clear()
+        self.diagnostics.clear()
         self.set_client = node.create_client(SetParameters, "/fxtsmc_controller/set_parameters")
         self.get_client = node.create_client(GetParameters, "/fxtsmc_controller/get_parameters")
 
@@ -175,10 +252,12 @@ class ControllerDriver:
         self.state_pub.publish(fx.joint_state_msg(JOINTS, q, q_dot, np.zeros(3), t_ns))
 
     def step(self, t_ns: int, **state):
-        """Publish one state and its reference; (τ, stamp answered, diagnostics blocks)."""
-        count = len(self.commands)
+        """Publish one state and its reference; (τ, stamp answered, diagnostics blocks) of the
+        answer (the command and the diagnostics come on two topics, in either order)."""
+        commands, diagnostics = len(self.commands), len(self.diagnostics)
         self.publish(t_ns, **state)
-        assert spin_until(self.executor, lambda: len(self.diagnostics) > count, 10.0), "no answer"
+        assert spin_until(self.executor, lambda: len(self.commands) > commands
+                          and len(self.diagnostics) > diagnostics, DEADLINE_S), "no answer"
         tau, answers_ns = fx.command_from_msg(self.commands[-1], 3)
         return tau, answers_ns, fx.decode_blocks(self.diagnostics[-1])
 
@@ -187,10 +266,16 @@ REFERENCE = get_scenario("paper68").reference
 
 
 @pytest.fixture
-def controller(probe, ros_env, tmp_path):
-    process = start("fxtsmc_controller.controller_node", ros_env, tmp_path)
+def controller_args() -> tuple[str, ...]:
+    """The controller's --ros-args (a test parametrizes it to start with other parameters)."""
+    return ()
+
+
+@pytest.fixture
+def controller(probe, ros_env, tmp_path, controller_args):
+    process = start("fxtsmc_controller.controller_node", ros_env, tmp_path, *controller_args)
     try:
-        yield ControllerDriver(*probe)
+        yield ControllerDriver(*probe, tmp_path / "controller_node.log")
     finally:
         stop([process])
 
@@ -219,6 +304,9 @@ def test_live_gain_set_is_validated_and_applied_at_the_next_step(controller):
                               np.array([1000.0, 800.0, 500.0]))
     assert answers_ns == 1_000_000 and np.array_equal(tau, expected.tau)
     assert blocks["gain_updates"][0] == 1.0 and blocks["theorem_ok"][0] == 0.0
+    lines = wait_for_log(executor, controller.log, THEOREM_WARNING)  # the first: the start-up gains meet it
+    assert len(lines) == 1 and "lambda_s: condition (10) needs every entry > 1/tanh(1) = 1.3130, got [1.0, 1.0, 1.0]" \
+        in lines[0], lines
 
 
 def test_law_and_switching_set_at_run_time_take_effect_at_the_next_step(controller):
@@ -260,64 +348,138 @@ def test_law_and_switching_set_at_run_time_take_effect_at_the_next_step(controll
     assert blocks["gain_updates"][0] == 2.0  # one swap per step that followed sets
 
 
+@pytest.mark.parametrize("controller_args", [("-p", "lambda_e:=[1.5, 1.5, 1.5]")])
+def test_gains_outside_theorem_1_at_start_are_accepted_flagged_and_warned(controller):
+    """λ_e = 1.5 < 1.5/tanh(1) ≈ 1.970, condition (6): the node starts, runs the law with
+    those gains (s depends on λ_e), flags every answer theorem_ok = 0 and says which condition
+    fails."""
+    lines = wait_for_log(controller.executor, controller.log, THEOREM_WARNING)
+    assert len(lines) == 1 and ("lambda_e: condition (6) needs every entry > 1.5/tanh(1) = 1.9696, "
+                                "got [1.5, 1.5, 1.5]") in lines[0], lines
+    assert "condition (10)" not in lines[0]  # λ_s = 2 meets it
+    q_d, q_dot_d = REFERENCE.sample(0.001)[:2]
+    q, q_dot = q_d + np.array([1e-3, -2e-3, 5e-4]), q_dot_d  # near the reference: τ not saturated
+    tau, answers_ns, blocks = controller.step(1_000_000, q=tuple(q), q_dot=tuple(q_dot))
+    limit = np.array([1000.0, 800.0, 500.0])
+    expected = control_torque(q, q_dot, q_d, q_dot_d, Gains(lambda_e=[1.5, 1.5, 1.5]), limit)
+    paper = control_torque(q, q_dot, q_d, q_dot_d, Gains(), limit)
+    assert not np.array_equal(expected.s, paper.s) and not np.array_equal(expected.tau, paper.tau)
+    assert answers_ns == 1_000_000 and np.array_equal(tau, expected.tau) and np.array_equal(blocks["s"], expected.s)
+    assert blocks["theorem_ok"][0] == 0.0 and blocks["gain_updates"][0] == 0.0
+
+
 def test_controller_refuses_bad_joint_states_and_answers_good_ones(controller):
-    bad = fx.joint_state_msg(JOINTS, np.zeros(3), np.zeros(3), np.zeros(3), 1_000_000)
-    bad.position = [0.0, math.nan, 0.0]
-    controller.reference_pub.publish(fx.reference_msg(JOINTS, *REFERENCE.sample(0.001), 1_000_000))
-    unknown = fx.joint_state_msg(JOINTS, np.zeros(3), np.zeros(3), np.zeros(3), 1_000_000)
-    unknown.name = ["joint1", "joint2", "wrist"]
-    for message in (bad, unknown):  # one at a time: the controller keeps only the newest (LOOP_QOS)
+    """Each refused state: no command (the controller's own count of commands, in its
+    diagnostics, does not move), bad_joint_states + 1, a warning with the reason. The next
+    good state is answered."""
+    executor, ms = controller.executor, 1_000_000
+
+    def state(t_ns, **fields):
+        msg = fx.joint_state_msg(JOINTS, np.zeros(3), np.zeros(3), np.zeros(3), t_ns)
+        for name, value in fields.items():
+            setattr(msg, name, value)
+        return msg
+
+    cases = ((state(ms, velocity=[0.0, 0.0]), "joint_states.velocity: expected shape (3,), got (2,)"),
+             (state(2 * ms, position=[0.0, math.nan, 0.0]), "joint_states.position: every entry must be finite"),
+             (state(3 * ms, name=["joint1", "joint2", "wrist"]), "(unknown: ['wrist'])"))
+    for refused, (message, reason) in enumerate(cases, start=1):
+        if refused > 1:
+            past_the_warning_throttle(executor)
+        t_ns = fx.ns_from_stamp(message.header.stamp)
+        # Its reference first: a state taken by mistake would be answered.
+        controller.reference_pub.publish(fx.reference_msg(JOINTS, *REFERENCE.sample(t_ns / 1e9), t_ns))
         controller.state_pub.publish(message)
-        assert not spin_until(controller.executor, lambda: controller.commands, 0.5)  # no command
-    tau, answers_ns, blocks = controller.step(1_000_000)
-    assert answers_ns == 1_000_000 and np.all(np.isfinite(tau))
-    assert blocks["bad_joint_states"][0] == 2.0 and blocks["commands"][0] == 1.0
-    assert np.array_equal(blocks["tau"], tau) and blocks["theorem_ok"][0] == 1.0
-    assert len(controller.commands) == 1  # exactly one command per answered state
+        # The warning says the controller has taken it (the next state cannot overwrite it).
+        lines = wait_for_log(executor, controller.log, "joint state refused: ", count=refused)
+        assert len(lines) == refused and reason in lines[-1], (reason, lines)
+        tau, answers_ns, blocks = controller.step(t_ns)
+        assert answers_ns == t_ns and np.all(np.isfinite(tau)) and np.array_equal(blocks["tau"], tau)
+        assert blocks["bad_joint_states"][0] == refused, (reason, blocks["bad_joint_states"])
+        assert blocks["commands"][0] == controller.commands_before + refused  # none for the refused one
+        assert [fx.command_from_msg(m, 3)[1] for m in controller.commands] == [k * ms for k in range(1, refused + 1)]
+        assert blocks["theorem_ok"][0] == 1.0 and blocks["bad_references"][0] == 0.0
 
 
 def test_plant_refuses_bad_commands_and_resets(probe, ros_env, tmp_path):
+    """A bad command while a non-zero torque is held: the step goes on with the torque held,
+    the plant counts and warns. A late answer is ignored (no step; the state is republished)."""
     node, executor = probe
     states = []
     node.create_subscription(JointState, fx.TOPIC_JOINT_STATES, states.append, fx.STREAM_QOS)
     command_pub = node.create_publisher(Float64MultiArray, fx.TOPIC_COMMANDS, fx.STREAM_QOS)
+    log = tmp_path / "plant_node.log"
+    ms = 1_000_000
+
+    def sent(t_ns):
+        return [m for m in states if fx.ns_from_stamp(m.header.stamp) == t_ns]
+
+    def state_at(t_ns, copies: int = 1):
+        """The state stamped t_ns (waiting for `copies` of it); every copy is the same, and no
+        later state came (lockstep: one step per answer)."""
+        assert spin_until(executor, lambda: len(sent(t_ns)) >= copies, DEADLINE_S), (
+            t_ns, [fx.ns_from_stamp(m.header.stamp) for m in states])
+        fields = {(tuple(m.position), tuple(m.velocity), tuple(m.effort)) for m in sent(t_ns)}
+        assert len(fields) == 1 and max(fx.ns_from_stamp(m.header.stamp) for m in states) == t_ns
+        return sent(t_ns)[0]
+
+    # republish_timeout_s 0.5 s (the default): how the plant shows it is still waiting.
     process = start("fxtsmc_sim.plant_node", ros_env, tmp_path, "-p", "duration_s:=1.0")
     try:
-        assert spin_until(executor, lambda: states, 20.0)  # state 0, once we are matched
-        command_pub.publish(Float64MultiArray(data=[math.nan, 0.0, 0.0]))  # refused: held τ = 0
-        assert spin_until(executor, lambda: len(states) >= 2, 5.0)
-        assert fx.ns_from_stamp(states[-1].header.stamp) == 1_000_000
-        assert list(states[-1].effort) == [0.0, 0.0, 0.0]
-        command_pub.publish(fx.command_msg([5.0, 6.0, 7.0], answers_ns=999))  # a late answer
-        command_pub.publish(fx.command_msg([1.0, 2.0, 2000.0], answers_ns=1_000_000))
-        assert spin_until(executor, lambda: len(states) >= 3, 5.0)
-        assert list(states[-1].effort) == [1.0, 2.0, 500.0]  # saturated to the URDF limit
+        # State 0 goes out once the plant's writer has matched this probe's reader (its only
+        # subscriber); the probe's command writer must have matched the plant's reader.
+        assert spin_until(executor, lambda: states and command_pub.get_subscription_count(), DEADLINE_S)
+        assert list(state_at(0).effort) == [0.0, 0.0, 0.0]
+        command_pub.publish(fx.command_msg([1.0, 2.0, 2000.0], answers_ns=0))
+        assert list(state_at(ms).effort) == [1.0, 2.0, 500.0]  # saturated to the URDF limit
+        command_pub.publish(fx.command_msg([5.0, 6.0, 7.0], answers_ns=999))  # a late answer: no step
+        assert list(state_at(ms, copies=2).effort) == [1.0, 2.0, 500.0]
+        # Refused while 1, 2, 500 N·m are held: held (zeroing would show 0), counted, warned.
+        command_pub.publish(Float64MultiArray(data=[math.nan, 0.0, 0.0]))  # unlabelled: the answer
+        assert list(state_at(2 * ms).effort) == [1.0, 2.0, 500.0]
+        lines = wait_for_log(executor, log, "command refused")
+        assert "command refused (1 so far), torque held: command: every entry must be finite, got [nan, 0.0, 0.0]" in \
+            lines[0], lines
+        past_the_warning_throttle(executor)
+        command_pub.publish(fx.command_msg([1.0, 2.0], answers_ns=2 * ms))  # wrong length
+        assert list(state_at(3 * ms).effort) == [1.0, 2.0, 500.0]
+        lines = wait_for_log(executor, log, "command refused", count=2)
+        assert "command refused (2 so far), torque held: command: expected shape (3,), got (2,)" in lines[1], lines
+        command_pub.publish(fx.command_msg([-3.0, 0.5, 0.0], answers_ns=3 * ms))  # and a good one is taken
+        assert list(state_at(4 * ms).effort) == [-3.0, 0.5, 0.0]
         reset = call(executor, node.create_client(Trigger, "/fxtsmc_plant/reset"), Trigger.Request())
         assert reset.success
-        assert spin_until(executor, lambda: fx.ns_from_stamp(states[-1].header.stamp) == 0, 5.0)
+        assert spin_until(executor, lambda: fx.ns_from_stamp(states[-1].header.stamp) == 0, DEADLINE_S)
         assert list(states[-1].position) == get_scenario("paper68").q0.tolist()
     finally:
         stop([process])
+    assert len(log_lines(log, "command refused")) == 2
 
 
 def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, ros_env, tmp_path):
+    """Held while commands are fresh, zeroed once none came for watchdog_timeout_s. The zeroing
+    is timed against the probe's own send time of the command: the plant takes it after it was
+    sent and publishes the zeroed state after it zeroed, so the gap is a lower bound on any
+    machine."""
     node, executor = probe
-    states = []  # (wall time, JointState)
+    states = []  # (wall time received, JointState)
     node.create_subscription(JointState, fx.TOPIC_JOINT_STATES,
                              lambda m: states.append((time.monotonic(), m)), fx.STREAM_QOS)
     command_pub = node.create_publisher(Float64MultiArray, fx.TOPIC_COMMANDS, fx.STREAM_QOS)
-    watchdog_s = 0.3
+    watchdog_s = 1.0  # long against a physics tick (5 ms wall here), so the hold shows on a loaded machine too
     process = start("fxtsmc_sim.plant_node", ros_env, tmp_path, "-p", "mode:=free",
                     "-p", "real_time_factor:=0.2", "-p", f"watchdog_timeout_s:={watchdog_s}")
     try:
-        assert spin_until(executor, lambda: states, 20.0)
+        assert spin_until(executor, lambda: states and command_pub.get_subscription_count(), DEADLINE_S)
+        sent_at = time.monotonic()
         command_pub.publish(Float64MultiArray(data=[1.0, 2.0, 3.0]))  # unlabelled, as ros2_control
-        held = lambda: states and list(states[-1][1].effort) == [1.0, 2.0, 3.0]  # noqa: E731
-        assert spin_until(executor, held, 5.0)
-        held_at = states[-1][0]
-        zeroed = lambda: list(states[-1][1].effort) == [0.0, 0.0, 0.0]  # noqa: E731
-        assert spin_until(executor, zeroed, 5.0)
-        assert states[-1][0] - held_at > 0.5 * watchdog_s  # held (zero-order hold), then zeroed
+        held = lambda: any(list(m.effort) == [1.0, 2.0, 3.0] for _, m in states)  # noqa: E731
+        assert spin_until(executor, held, DEADLINE_S)
+        first_held = next(i for i, (_, m) in enumerate(states) if list(m.effort) == [1.0, 2.0, 3.0])
+        zeroed = lambda: any(list(m.effort) == [0.0, 0.0, 0.0] for _, m in states[first_held:])  # noqa: E731
+        assert spin_until(executor, zeroed, DEADLINE_S)
+        zeroed_at = next(at for at, m in states[first_held:] if list(m.effort) == [0.0, 0.0, 0.0])
+        assert zeroed_at - sent_at > watchdog_s  # held (zero-order hold) for the watchdog's time, then zeroed
         stamps = [fx.ns_from_stamp(m.header.stamp) for _, m in states]
         assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)  # sim time advances
     finally:
@@ -336,19 +498,30 @@ def test_trajectory_sends_the_next_reference_ahead_and_again_on_a_repeated_tick(
     clock_pub = node.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
     process = start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
                     "-p", f"time_grid_hz:={RATE_HZ}", "-p", f"lead_s:={1.0 / RATE_HZ}", "-p", "horizon_s:=0.003")
+    ms = 1_000_000
+
+    def stamps(messages):
+        return [fx.ns_from_stamp(m.header.stamp) for m in messages]
+
     try:
-        assert spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1 and
-                          node.count_publishers(fx.TOPIC_REFERENCE) >= 1, 20.0)
-        spin_until(executor, lambda: False, SETTLE_S)
-        ms = 1_000_000
-        # tick -> the stamps it must bring, in order: first tick, next, republished, next, reset
-        for tick_ns, expected in ((0, [0, ms]), (ms, [2 * ms]), (ms, [ms, 2 * ms]), (2 * ms, [3 * ms]),
-                                  (3 * ms, []), (0, [0, ms])):  # nothing ahead past horizon_s = 3 ms
-            before = len(references)
+        assert spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1, DEADLINE_S)
+        # Warm-up ticks from 1000 s on, past horizon_s: each brings its own reference and none
+        # ahead, and each is a new tick, so the sequence below starts as if from a first tick.
+        warm_up(executor, lambda t_ns: clock_pub.publish(fx.clock_msg(t_ns)),
+                lambda: [{ns for ns in stamps(references) if ns >= WARM_UP_NS}])
+        warm = len(references)
+        assert all(ns >= WARM_UP_NS for ns in stamps(references)) and stamps(references) == sorted(stamps(references))
+        # tick -> the stamps it must bring, in order: back to 0 (as a first tick), next,
+        # republished, next, nothing ahead past horizon_s = 3 ms, reset, and a last tick whose
+        # answer shows that nothing unexpected came before it (one writer: delivered in order).
+        sequence = ((0, [0, ms]), (ms, [2 * ms]), (ms, [ms, 2 * ms]), (2 * ms, [3 * ms]), (3 * ms, []),
+                    (0, [0, ms]), (ms, [2 * ms]))
+        expected = warm
+        for tick_ns, brings in sequence:
             clock_pub.publish(fx.clock_msg(tick_ns))
-            assert spin_until(executor, lambda: len(references) >= before + len(expected), 10.0), tick_ns
-            spin_until(executor, lambda: False, 0.2)  # and nothing more
-            assert [fx.ns_from_stamp(m.header.stamp) for m in references[before:]] == expected, tick_ns
+            expected += len(brings)
+            assert spin_until(executor, lambda: len(references) >= expected, DEADLINE_S), tick_ns
+        assert stamps(references[warm:]) == [ns for _, brings in sequence for ns in brings]
         for msg in references:  # each the scenario's reference at its grid time, bit for bit
             t_ns = fx.ns_from_stamp(msg.header.stamp)
             sample = REFERENCE.sample(round(t_ns * RATE_HZ / 1e9) * (1.0 / RATE_HZ))

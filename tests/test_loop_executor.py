@@ -2,13 +2,18 @@
 
 Every entity kind a node of the suite uses is dispatched (subscriptions, timers, services,
 clients, guard conditions), entities created or destroyed while spinning are picked up, a
-shut-down context ends the spin, and a watcher executor takes what queued in one wake.
+shut-down context ends the spin, and a watcher executor takes what queued in one wake. The
+nodes' other executor, rclpy's SingleThreadedExecutor (FXTSMC_EXECUTOR=single), runs a bring-up.
 """
 
+import json
+import subprocess
+import sys
 import time
 
 import pytest
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -112,8 +117,11 @@ def test_a_watcher_takes_what_queued_in_one_wake(spun):
     matched(executor, publisher, subscription)
     for value in range(50):
         publisher.publish(Float64MultiArray(data=[float(value)]))
-    time.sleep(0.5)  # the messages reach the reader's history before the wake
-    executor.spin_once(timeout_sec=1.0)
+    # Reliable: a sample is acknowledged once it is in the reader's history (depth 1000), so
+    # all 50 wait there, none taken yet, before the one wake.
+    assert publisher.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
+    assert received == []
+    executor.spin_once(timeout_sec=TIMEOUT_S)
     assert received == [float(v) for v in range(50)]  # all of them, in order, in one wake
 
 
@@ -158,3 +166,36 @@ def test_an_error_of_a_callback_on_a_live_context_propagates(spun):
     node.create_timer(0.01, fail)
     with pytest.raises(RuntimeError, match="own bug"):
         spin_until(executor, lambda: False, 5.0)
+
+
+# Hz, control = physics: 4 800 lockstep steps (about 15 s here, half of 1 kHz's); it tracks to
+# 2e-4..4e-4 rad RMSE, where 200 Hz saturates every joint and loses the reference.
+SINGLE_RATE = "500"
+METRIC_KEYS = ("rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm",
+               "peak_torque_steady_nm", "settling_time_s")
+
+
+def _fxtsmc(env, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", *args, "--scenario", "paper68",
+                           "--control-rate", SINGLE_RATE, "--physics-rate", SINGLE_RATE,
+                           "--duration", "9.6", "--json"],
+                          env=env, capture_output=True, text=True, timeout=600)
+
+
+def test_nodes_spun_by_rclpys_single_threaded_executor_give_the_same_numbers(ros_env):
+    """FXTSMC_EXECUTOR=single: a lockstep bring-up whose nodes spin rclpy's SingleThreadedExecutor
+    gives `simulate`'s metrics bit for bit, as the default LoopExecutor does (test_bringup)."""
+    # The variable reaches every node: one it does not know stops them, naming it.
+    refused = _fxtsmc(dict(ros_env, FXTSMC_EXECUTOR="no_such_executor"), "bringup", "--no-record")
+    assert refused.returncode == 3, refused.stderr[-3000:]
+    assert "FXTSMC_EXECUTOR: expected one of ['events', 'loop', 'single'], got 'no_such_executor'" \
+        in refused.stderr
+
+    run = _fxtsmc(dict(ros_env, FXTSMC_EXECUTOR="single"), "bringup", "--no-record")
+    assert run.returncode == 0, run.stderr[-3000:]
+    live = json.loads(run.stdout)
+    assert live["steps"] == 4800 and live["exit_codes"] == {"plant": 0, "controller": 0, "trajectory": 0}
+    in_process = json.loads(_fxtsmc(ros_env, "simulate").stdout)
+    for key in METRIC_KEYS:
+        assert live[key] == in_process[key], key
+    assert max(in_process["rmse_position_rad"]) < 1e-3  # a run that tracks, not a saturated one

@@ -48,12 +48,25 @@ def test_one_step_follows_the_analytic_forward_dynamics(plant):
 
 
 def test_damping_slows_a_free_joint(plant):
-    # Arm pointing up (no gravity torque on joint 1 either way), spinning joint 1 only.
+    # README "Our robot": D = diag(0.5, 0.4, 0.2) N·m·s/rad; "Reference, perturbation,
+    # scenarios": the plant adds −Dq̇ explicitly at each step (semi-implicit Euler). Arm pointing
+    # up, only joint 1 spinning: g(q) = 0 and ∂H11/∂q2 = ∂H11/∂q3 = 0 there, so nothing else
+    # moves and each step is q̇1⁺ = q̇1 − h D11 q̇1 / H11(q), H11 from the analytic model.
+    model = Arm3Model()
     plant.reset([0.0, np.pi / 2, 0.0], [2.0, 0.0, 0.0])
-    for _ in range(1000):
+    h, d11 = plant.time_step, ARM3.damping[0]
+    measured, predicted = [], []
+    for _ in range(1000):  # 0.1 s
+        before = plant.state()
         plant.step()
-    # q̇1 decays as exp(−D11 t / H11), H11 = λ_h-ish 0.0865 kg·m² when pointing up.
-    assert plant.state().q_dot[0] < 2.0 * np.exp(-0.5 * 0.1 / 0.2)
+        after = plant.state()
+        measured.append((after.q_dot[0] - before.q_dot[0]) / h)
+        predicted.append(-d11 * before.q_dot[0] / model.mass_matrix(before.q)[0, 0])
+    # The deceleration is −D11 q̇1/H11 at every step, to 1e-6 (a D off by 1 % fails by 10⁴ times).
+    np.testing.assert_allclose(measured, predicted, rtol=1e-6)
+    h11 = model.mass_matrix([0.0, np.pi / 2, 0.0])[0, 0]
+    assert plant.state().q_dot[0] == pytest.approx(2.0 * (1 - h * d11 / h11) ** 1000, rel=1e-6)
+    assert np.max(np.abs(plant.state().q_dot[1:])) < 1e-9  # joints 2 and 3 stay still
 
 
 def test_same_inputs_give_bitwise_same_states():

@@ -1,6 +1,7 @@
 """The bring-up's process group: no orphans, even when the supervisor is killed."""
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -20,7 +21,7 @@ def _alive(pid: int) -> bool:
         return stat.read().split()[2] != "Z"
 
 
-def _wait_until(condition, timeout_s: float = 10.0) -> bool:
+def _wait_until(condition, timeout_s: float = 30.0) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if condition():
@@ -29,13 +30,28 @@ def _wait_until(condition, timeout_s: float = 10.0) -> bool:
     return False
 
 
+def _read_line(stream, timeout_s: float = 30.0) -> str:
+    """The next line of a child's pipe, waiting at most timeout_s (a deadline, not a delay)."""
+    ready, _, _ = select.select([stream], [], [], timeout_s)
+    return stream.readline() if ready else ""
+
+
+_CHILD = ("import signal, time; signal.signal(signal.SIGINT, signal.{disposition}); "
+          "print('SIGINT set', flush=True); time.sleep(60)")
+
+
 def test_stop_ends_every_child_and_reports_exit_codes():
+    # Each child says when its SIGINT disposition is set: before that, a SIGINT would meet the
+    # one it inherited (the test runner's, which is "ignore" when started in the background).
     with ProcessGroup() as group:
-        sleeper = group.start("sleeper", ["sleep", "60"])
+        sleeper = group.start("sleeper", [sys.executable, "-c", _CHILD.format(disposition="SIG_DFL")],
+                              stdout=subprocess.PIPE, text=True)
         # A child that ignores SIGINT is escalated to SIGTERM.
-        stubborn = group.start("stubborn", [sys.executable, "-c",
-                                            "import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); time.sleep(60)"])
-        time.sleep(0.3)
+        stubborn = group.start("stubborn", [sys.executable, "-c", _CHILD.format(disposition="SIG_IGN")],
+                               stdout=subprocess.PIPE, text=True)
+        for child in (sleeper, stubborn):
+            with child.process.stdout:
+                assert _read_line(child.process.stdout) == "SIGINT set\n"
         codes = group.stop(grace_s=0.5)
     assert codes == {"stubborn": -signal.SIGTERM, "sleeper": -signal.SIGINT}
     assert not _alive(sleeper.process.pid) and not _alive(stubborn.process.pid)

@@ -6,6 +6,7 @@ import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -15,12 +16,20 @@ from fxtsmc_tools.ros2cli.param import parameters_from_file
 from fxtsmc_tools.ros2cli.topic import RateMeter, message_to_csv, message_to_yaml
 
 DEMO_NODE = Path(__file__).with_name("ros2cli_demo_node.py")
-CLI_TIMEOUT_S = 30.0  # per CLI process; discovery alone can take up to Fast DDS's 3 s announcement period
+CLI_TIMEOUT_S = 60.0  # per CLI process; discovery alone can take up to Fast DDS's 3 s announcement period
+NODE_TIMEOUT = "20"  # s, the param verbs' --timeout (ros2param's, an int): how long to look for the node
+STARTUP_DEADLINE_S = 120.0  # wall; bounds a demo node that never comes up (a healthy one: seconds)
 
 
 def ros2(env: dict, *args: str, timeout: float = CLI_TIMEOUT_S) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "fxtsmc_tools.ros2cli", *args], env=env,
                           capture_output=True, text=True, timeout=timeout)
+
+
+def param(env: dict, verb: str, *args: str) -> subprocess.CompletedProcess:
+    """`ros2 param VERB ARGS --timeout NODE_TIMEOUT`: each CLI process discovers the node anew,
+    which on a loaded machine may take longer than the verbs' default 5 s."""
+    return ros2(env, "param", verb, *args, "--timeout", NODE_TIMEOUT)
 
 
 def ros2_listing(env: dict, expected_line: str, *args: str, attempts: int = 3) -> subprocess.CompletedProcess:
@@ -39,8 +48,11 @@ def demo_node(ros_env):
     process = subprocess.Popen([sys.executable, str(DEMO_NODE)], env=ros_env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        # The first call also waits for the node to start and be discovered.
-        ready = ros2(ros_env, "param", "get", "/demo_node", "count", "--timeout", "20")
+        # Repeated until the node has started and its parameter services are discovered.
+        deadline = time.monotonic() + STARTUP_DEADLINE_S
+        while (ready := param(ros_env, "get", "/demo_node", "count")).returncode != 0 and \
+                time.monotonic() < deadline:
+            pass
         assert ready.returncode == 0, (ready.stdout, ready.stderr)
         yield ros_env
     finally:
@@ -94,54 +106,54 @@ def test_rate_meter_reports_once_per_second_of_messages():
 
 def test_param_verbs_against_a_live_node(demo_node, tmp_path):
     env = demo_node
-    result = ros2(env, "param", "set", "/demo_node", "gains", "[1.0, 2.0]")
+    result = param(env, "set", "/demo_node", "gains", "[1.0, 2.0]")
     assert (result.returncode, result.stdout) == (0, "Set parameter successful\n")
 
-    result = ros2(env, "param", "get", "/demo_node", "gains")
+    result = param(env, "get", "/demo_node", "gains")
     assert (result.returncode, result.stdout) == (0, "Double values are: array('d', [1.0, 2.0])\n")
-    assert ros2(env, "param", "get", "demo_node", "count", "--hide-type").stdout == "3\n"
+    assert param(env, "get", "demo_node", "count", "--hide-type").stdout == "3\n"
 
     # Refused by the node's on-set callback: reason on stderr, exit 0 (ros2param's set).
-    result = ros2(env, "param", "set", "/demo_node", "gains", "[-1.0, 2.0]")
+    result = param(env, "set", "/demo_node", "gains", "[-1.0, 2.0]")
     assert (result.returncode, result.stderr) == (0, "Setting parameter failed: gains must be non-negative\n")
-    result = ros2(env, "param", "set", "/demo_node", "robot_name", "other")
+    result = param(env, "set", "/demo_node", "robot_name", "other")
     assert "Setting parameter failed: Trying to set a read-only parameter: robot_name." in result.stderr
-    result = ros2(env, "param", "set", "/demo_node", "gains", "[1, 2]")  # YAML ints: an integer array
+    result = param(env, "set", "/demo_node", "gains", "[1, 2]")  # YAML ints: an integer array
     assert "Setting parameter failed: Wrong parameter type" in result.stderr
 
-    result = ros2(env, "param", "list", "/demo_node", "--param-type")
+    result = param(env, "list", "/demo_node", "--param-type")
     assert result.returncode == 0
     assert "  gains (type: double array)\n" in result.stdout
     assert "  robot_name (type: string)\n" in result.stdout
 
-    result = ros2(env, "param", "describe", "/demo_node", "gains", "robot_name")
+    result = param(env, "describe", "/demo_node", "gains", "robot_name")
     assert result.stdout == (
         "Parameter name: gains\n  Type: double array\n  Description: demo gains\n  Constraints:\n"
         "    Min value: 0.0\n    Max value: 1000.0\n"
         "Parameter name: robot_name\n  Type: string\n  Constraints:\n    Read only: true\n"
     )
 
-    result = ros2(env, "param", "dump", "/demo_node")
+    result = param(env, "dump", "/demo_node")
     assert result.returncode == 0
     assert result.stdout.startswith("/demo_node:\n  ros__parameters:\n    count: 3\n    gains:\n    - 1.0\n    - 2.0\n")
     dump = tmp_path / "demo_node.yaml"
     dump.write_text(result.stdout)
 
-    assert ros2(env, "param", "set", "/demo_node", "gains", "[5.0]", "count", "8").returncode == 0
-    result = ros2(env, "param", "load", "/demo_node", str(dump))
+    assert param(env, "set", "/demo_node", "gains", "[5.0]", "count", "8").returncode == 0
+    result = param(env, "load", "/demo_node", str(dump))
     assert result.returncode == 0
     assert "Set parameter gains successful\n" in result.stdout
     assert "Set parameter count successful\n" in result.stdout
     assert "Set parameter robot_name failed: Trying to set a read-only parameter" in result.stderr
-    assert ros2(env, "param", "get", "/demo_node", "gains").stdout == "Double values are: array('d', [1.0, 2.0])\n"
-    assert ros2(env, "param", "get", "/demo_node", "count").stdout == "Integer value is: 3\n"
+    assert param(env, "get", "/demo_node", "gains").stdout == "Double values are: array('d', [1.0, 2.0])\n"
+    assert param(env, "get", "/demo_node", "count").stdout == "Integer value is: 3\n"
 
     wildcard = tmp_path / "wildcard.yaml"
     wildcard.write_text("/**:\n  ros__parameters:\n    count: 11\n")
-    assert ros2(env, "param", "load", "/demo_node", str(wildcard), "--use-wildcard").returncode == 0
-    assert ros2(env, "param", "get", "/demo_node", "count").stdout == "Integer value is: 11\n"
+    assert param(env, "load", "/demo_node", str(wildcard), "--use-wildcard").returncode == 0
+    assert param(env, "get", "/demo_node", "count").stdout == "Integer value is: 11\n"
 
-    result = ros2(env, "param", "get", "/demo_node", "no_such_parameter")
+    result = param(env, "get", "/demo_node", "no_such_parameter")
     assert (result.returncode, result.stderr) == (1, "Parameter not set\n")
 
 

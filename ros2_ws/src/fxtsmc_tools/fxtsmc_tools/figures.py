@@ -3,7 +3,7 @@
 `PlotSeries` keeps every sample inside the zoom windows ([0, 0.1] s and [9.5, 9.6] s, as
 the paper's right-hand columns) and a thinned copy of the rest: when it holds more than
 `max_points` thinned samples it drops every other one, so memory stays flat however long
-the run. `write_figures` draws them with matplotlib (Agg, no display).
+the run. `build_figures` draws them with matplotlib (Agg, no display), `write_figures` saves them.
 """
 
 from __future__ import annotations
@@ -73,25 +73,37 @@ class _Thinned:
 
 def write_figures(series: PlotSeries, directory: Path, *, title: str = "") -> list[Path]:
     """Write fig1_tracking.png ... fig8_gain.png into `directory`; returns their paths."""
+    import matplotlib.pyplot as plt
+
+    figures = build_figures(series, title=title)  # before the directory: no samples, no folder
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, fig in figures.items():
+        path = directory / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def build_figures(series: PlotSeries, *, title: str = "") -> dict:
+    """Figures 1-8 as matplotlib Figures (Agg), {file name: Figure}, in the order written; not
+    saved, not closed (`write_figures` saves and closes them). ValueError if there are no samples."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    directory.mkdir(parents=True, exist_ok=True)
     thin, zoom = series.arrays("thin"), series.arrays("zoom")
     if not thin:
         raise ValueError("no samples to plot")
     n = max(values.shape[1] for name, (_, values) in thin.items() if name != "k")
-    written = []
+    figures = {}
 
     def save(fig, name: str) -> None:
         fig.suptitle(f"{title}  {fig.get_suptitle()}".strip())
         fig.tight_layout()
-        path = directory / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
+        figures[name] = fig
 
     def per_joint(signal: str, unit: str, name: str, figure_title: str, zoom_window, zoom_scale=None,
                   overlay: str | None = None) -> None:
@@ -155,4 +167,4 @@ def write_figures(series: PlotSeries, directory: Path, *, title: str = "") -> li
         ax.set_yscale("log")
         ax.grid(alpha=0.3)
         save(fig, "fig8_gain.png")
-    return written
+    return figures

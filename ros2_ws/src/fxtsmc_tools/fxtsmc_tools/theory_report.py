@@ -181,16 +181,27 @@ def lumped_torque_along(tape, gains: Gains, reference):
 
 def measure_scenario(name: str, gains: Gains, report: theory.TheoryReport, control_rate_hz: float,
                      physics_rate_hz: float, duration_s: float | None = None):
-    """Run one scenario and measure what the theory predicts: when V(s) of (26) stays ≤ 1, when
-    s and e settle (S_SETTLED_RAD_S, E_SETTLED_RAD), sliding-phase fits, ‖τ_a‖ (13) against b(t)
-    (15) and against what (16)-(17) ask. Returns (summary dict, tape, per-sample extras)."""
+    """Run one scenario and measure what the theory predicts (`measure_tape`). Returns (summary
+    dict, tape, per-sample extras)."""
     from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_sim.scenarios import get_scenario
+
+    tape = run_closed_loop(scenario=get_scenario(name), control_rate_hz=control_rate_hz,
+                           physics_rate_hz=physics_rate_hz, gains=gains, duration_s=duration_s)
+    summary, extras = measure_tape(tape, gains, report)
+    return summary, tape, extras
+
+
+def measure_tape(tape, gains: Gains, report: theory.TheoryReport):
+    """What the theory predicts, measured on the tape of a run of scenario `tape.scenario` with
+    `gains`: when V(s) of (26) stays ≤ 1, when s and e settle (S_SETTLED_RAD_S, E_SETTLED_RAD),
+    sliding-phase fits, ‖τ_a‖ (13) against b(t) (15) and against what (16)-(17) ask.
+    Returns (summary dict, per-sample extras)."""
     from fxtsmc_sim.robot import ARM3, Arm3Model
     from fxtsmc_sim.scenarios import get_scenario
 
-    scenario = get_scenario(name)
-    tape = run_closed_loop(scenario=scenario, control_rate_hz=control_rate_hz,
-                           physics_rate_hz=physics_rate_hz, gains=gains, duration_s=duration_s)
+    scenario = get_scenario(tape.scenario)
+    name, control_rate_hz, physics_rate_hz = tape.scenario, tape.control_rate_hz, tape.physics_rate_hz
     t, e, s = tape.t, tape.e, tape.s
     model = Arm3Model(ARM3)
     lyapunov = np.einsum("ti,tij,tj->t", s, model.mass_matrix(tape.q), s) / report.robot.lambda_h  # (26)
@@ -226,7 +237,7 @@ def measure_scenario(name: str, gains: Gains, report: theory.TheoryReport, contr
             np.abs(tape.tau) >= np.asarray(scenario.robot.effort_limits) * (1 - 1e-9), axis=1))),
     }
     extras = {"lyapunov": lyapunov, "tau_a": tau_a, "b": b_t}
-    return summary, tape, extras
+    return summary, extras
 
 
 # --------------------------------------------------------------------------------------------

@@ -24,6 +24,7 @@ from fxtsmc_tools.bag.storage import CHUNK_BYTES, BagWriter, TopicInfo
 
 RECORDER_DEPTH = 1000  # subscription history: rosbag2 asks 10; Python callbacks need slack
 PROGRESS_PERIOD_S = 1.0
+HOUSEKEEPING_PERIOD_S = 0.1  # how often a chunk older than CHUNK_MAX_AGE_S is closed
 PROGRESS_PERIOD_NO_TTY_S = 2.0
 
 
@@ -103,7 +104,9 @@ class RecorderNode(Node):
         self._progress_at = time.monotonic()
         self._progress_count = 0
         self.create_timer(polling_interval_s, self._on_discovery)
-        self.create_timer(0.1, self._on_housekeeping)
+        self.create_timer(HOUSEKEEPING_PERIOD_S, self._on_housekeeping)
+        # rosbag2's line; here it also says SIGINT/SIGTERM already finish the bag.
+        self.get_logger().info("Listening for topics...")
         self._on_discovery()
 
     def _on_discovery(self) -> None:
