@@ -41,7 +41,7 @@ def arm3_bullet():
     """One PyBullet DIRECT client with arm3 loaded as the plant loads it: (client, body)."""
     import pybullet as p
 
-    from fxtsmc_sim.robot import ARM3, ARM3_URDF_PATH
+    from fxtsmc_robots.arm3 import ARM3, ARM3_URDF_PATH
 
     cid = p.connect(p.DIRECT)
     try:

@@ -137,7 +137,7 @@ def test_the_demo_run_holds_the_in_process_floats_bit_for_bit(paper68_run):
     from std_msgs.msg import Float64MultiArray
 
     from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
     from fxtsmc_tools.bag.storage import open_bag
 

@@ -33,7 +33,7 @@ def test_json_is_one_object_with_the_documented_keys(paper68_json):
 
 
 def test_json_matches_the_in_process_loop(paper68_json):
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.metrics import tape_metrics
     from fxtsmc_sim.scenarios import get_scenario
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from fxtsmc_controller.gains import Gains
-from fxtsmc_sim.closed_loop import physics_steps_per_control_step, run_closed_loop
+from fxtsmc_sim.plant import physics_steps_per_control_step
+from fxtsmc_tools.closed_loop import run_closed_loop
 from fxtsmc_sim.metrics import rmse, settling_time, tape_metrics, tracking_metrics
 from fxtsmc_sim.scenarios import get_scenario
 
@@ -60,7 +61,7 @@ def test_control_is_held_between_samples(monkeypatch):
     # hands PyBullet at each physics step, forces = (τ − D q̇) + τ_p with the q̇ it last read,
     # and recover the τ that acted: it must be the tape's τ_k on all 10 steps of period k.
     import fxtsmc_sim.plant as plant_module
-    from fxtsmc_sim.closed_loop import perturbation_table
+    from fxtsmc_sim.perturbation import perturbation_table
 
     pybullet = plant_module.pybullet
     real_states, real_motors = pybullet.getJointStates, pybullet.setJointMotorControlArray

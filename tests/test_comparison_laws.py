@@ -20,7 +20,7 @@ from fxtsmc_controller.comparison_laws import (
     signed_power,
 )
 from fxtsmc_sim.reference import ReferenceSample
-from fxtsmc_sim.robot import Arm3Model
+from fxtsmc_robots.arm3 import Arm3Model
 
 LIMIT = np.array([1000.0, 800.0, 500.0])  # arm3's effort limits, N·m
 
@@ -195,7 +195,7 @@ def test_non_finite_or_misshapen_input_is_a_value_error(name):
 
 @pytest.mark.parametrize("name", sorted(COMPARISON_LAWS))
 def test_converges_on_paper68_at_1khz(name):
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
 
     scenario = get_scenario("paper68")

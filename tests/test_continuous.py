@@ -1,4 +1,4 @@
-"""The continuous-time reference run (fxtsmc_sim.continuous): its RHS against PyBullet, its
+"""The continuous-time reference run (fxtsmc_tools.continuous): its RHS against PyBullet, its
 agreement with the sampled loop before sliding, its options and its CLI."""
 
 import json
@@ -12,9 +12,9 @@ import pytest
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
-from fxtsmc_sim.closed_loop import run_closed_loop
-from fxtsmc_sim.continuous import ArmClosedLoopODE, SolverOptions, SolverStalled, run_continuous
-from fxtsmc_sim.robot import ARM3
+from fxtsmc_tools.closed_loop import run_closed_loop
+from fxtsmc_tools.continuous import ArmClosedLoopODE, SolverOptions, SolverStalled, run_continuous
+from fxtsmc_robots.arm3 import ARM3
 from fxtsmc_sim.scenarios import get_scenario
 
 PAPER68 = get_scenario("paper68")

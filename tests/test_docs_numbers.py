@@ -132,7 +132,7 @@ def measured(theory_report_for_runs, paper68_10khz, paper69_10khz):
 def test_arm3_sampled_bounds():
     # README "Our robot": "Sampled bounds (`fxtsmc robot`, 200 000 states, seed 0)": λ_h 0.086530,
     # λ_H 4.646136, k_c 2.538, k_g 67.833; docs/theory.md §1 prints k_c 2.538333, k_g 67.8327.
-    from fxtsmc_sim.robot import Arm3Model
+    from fxtsmc_robots.arm3 import Arm3Model
 
     data = command_json(["robot", "--json"])
     bounds = data["bounds"]

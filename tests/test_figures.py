@@ -76,7 +76,7 @@ def paper68_figures(session_tapes):
     with the tape they were drawn from."""
     import matplotlib.pyplot as plt
 
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
     from fxtsmc_tools.figures import build_figures
 
@@ -163,7 +163,7 @@ def test_zoom_panels_use_the_papers_scale_only_where_the_data_fits(paper68_figur
         assert np.max(np.abs(tape.e_dot[steady, joint])) > 1e-3
         assert figures["fig3_velocity_errors.png"].axes[2 * joint + 1].get_ylim() != (-1e-3, 1e-3)
     # Figure 5's left column reaches the effort limits (README: peak |τ| in [0, 0.1] s is the limit).
-    from fxtsmc_sim.robot import ARM3
+    from fxtsmc_robots.arm3 import ARM3
 
     for joint, limit in enumerate(ARM3.effort_limits):  # 1000, 800, 500 N·m
         peak = np.max(np.abs(figures["fig5_torques.png"].axes[2 * joint].get_lines()[0].get_ydata()))

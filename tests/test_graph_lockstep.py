@@ -39,7 +39,7 @@ from trajectory_msgs.msg import JointTrajectory
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_sim.closed_loop import run_closed_loop
+from fxtsmc_tools.closed_loop import run_closed_loop
 from fxtsmc_sim.scenarios import get_scenario
 
 RATE_HZ = 1000.0  # control = physics, as the brief asks
@@ -315,7 +315,7 @@ def test_law_and_switching_set_at_run_time_take_effect_at_the_next_step(controll
     from fxtsmc_controller.comparison_laws import ComputedTorquePD
     from fxtsmc_controller.laws import LAW_NAMES
     from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS, Switching, sampled_control_torque
-    from fxtsmc_sim.robot import ARM3, Arm3Model
+    from fxtsmc_robots.arm3 import ARM3, Arm3Model
 
     executor, set_client = controller.executor, controller.set_client
     limit = np.array([1000.0, 800.0, 500.0])

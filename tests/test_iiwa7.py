@@ -15,12 +15,14 @@ from conftest import fresh_domain_id
 
 from fxtsmc_controller import theory
 from fxtsmc_controller.gains import Gains, theorem_violations
-from fxtsmc_controller.robot_gains import CONTROLLER_CONFIGS, controller_config
-from fxtsmc_sim import iiwa7
-from fxtsmc_sim.closed_loop import run_closed_loop
+from fxtsmc_controller.parameters import SPECS, gains_from_parameters
+from fxtsmc_controller.robot_gains import controller_config
+from fxtsmc_robots import iiwa7
+from fxtsmc_tools.closed_loop import run_closed_loop
 from fxtsmc_sim.reference import harmonic_clashes
-from fxtsmc_sim.scenarios import IIWA7_ROBOT, ROBOTS, get_scenario
-from fxtsmc_sim.urdf_model import sample_urdf_property_bounds, urdf_joint_facts
+from fxtsmc_robots.robots import IIWA7_ROBOT, ROBOTS
+from fxtsmc_sim.scenarios import get_scenario
+from fxtsmc_robots.urdf_model import sample_urdf_property_bounds, urdf_joint_facts
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
 IIWA7 = get_scenario("iiwa7")
@@ -84,26 +86,27 @@ def test_the_scenario_has_the_papers_form_within_joint_limits():
 
 
 def test_every_robot_has_a_controller_config_that_meets_theorem_1():
-    assert set(CONTROLLER_CONFIGS) == set(ROBOTS)
-    for name, config in CONTROLLER_CONFIGS.items():
-        robot = ROBOTS[name]
+    for name, robot in ROBOTS.items():
+        config = controller_config(name)
         assert config.joints == robot.joint_names and config.gains.n_joints == robot.n_joints
         assert theorem_violations(config.gains) == (), name
         # The controller never asks for more than the actuators give.
         assert np.all(np.array(config.torque_limit) <= np.array(robot.effort_limits)), name
-    assert CONTROLLER_CONFIGS["arm3"].gains == Gains()  # the paper's
+    assert controller_config("arm3").gains == Gains()  # the paper's
 
 
-@pytest.mark.parametrize("robot", sorted(CONTROLLER_CONFIGS))
-def test_the_params_file_is_the_config(robot):
-    """config/<file> (the controller's --params-file; the share's copy is the same file) holds
-    exactly the table's row, floats as floats."""
-    config = CONTROLLER_CONFIGS[robot]
-    text = (CONFIG_DIR / config.params_file).read_text()
-    parameters = yaml.safe_load(text)["fxtsmc_controller"]["ros__parameters"]
-    assert parameters == config.ros_parameters()
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+def test_the_params_file_is_one_the_controller_node_takes(robot):
+    """config/<file> (the controller's --params-file, the robots room's file that the in-process
+    loop reads too) sets only parameters of the node's table, floats as floats, and its gains
+    pass the node's own check to the configuration's."""
+    config = controller_config(robot)
+    assert (CONFIG_DIR / config.params_file.name).read_text() == config.params_file.read_text()  # installed copy
+    parameters = yaml.safe_load(config.params_file.read_text())["fxtsmc_controller"]["ros__parameters"]
+    assert set(parameters) <= set(SPECS)
     assert all(isinstance(v, float) for k, vs in parameters.items() if isinstance(vs, list) and k != "joints"
                for v in vs)
+    assert gains_from_parameters(Gains.uniform(len(config.joints)), parameters) == config.gains
 
 
 def test_a_short_run_converges_with_bounded_torques():
@@ -165,8 +168,8 @@ def test_the_pybullet_bounds_agree_with_arm3s_analytic_model():
     """The same sampling through PyBullet (H from calculateMassMatrix, C by polarisation of the
     inverse dynamics) on arm3, whose H, C, g are known in closed form: the same draws, the same
     bounds up to round-off (the analytic model agrees with PyBullet to ~1e-15, tests/test_robot.py)."""
-    from fxtsmc_sim.robot import ARM3, Arm3Model, sample_property_bounds
-    from fxtsmc_sim.scenarios import ARM3_ROBOT
+    from fxtsmc_robots.arm3 import ARM3, Arm3Model, sample_property_bounds
+    from fxtsmc_robots.robots import ARM3_ROBOT
 
     through_pybullet = sample_urdf_property_bounds(ARM3_ROBOT, n_samples=500, seed=1)
     analytic = sample_property_bounds(Arm3Model(ARM3), n_samples=500, seed=1)

@@ -84,7 +84,7 @@ def test_config_paper_yaml_holds_the_table_defaults():
 
     path = pathlib.Path(__file__).resolve().parents[1] / "config" / "paper.yaml"
     parameters = yaml.safe_load(path.read_text())["fxtsmc_controller"]["ros__parameters"]
-    assert set(parameters) == set(SPECS)
+    assert set(parameters) == set(SPECS) - {"torque_limit"}  # left out: the URDF's effort limits
     for name, value in parameters.items():
         assert (tuple(value) if isinstance(value, list) else value) == SPECS[name].default, name
         if SPECS[name].type in ("double_array", "double"):

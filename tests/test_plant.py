@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from fxtsmc_sim.plant import PyBulletPlant
-from fxtsmc_sim.robot import ARM3, Arm3Model
-from fxtsmc_sim.scenarios import ARM3_ROBOT
+from fxtsmc_robots.arm3 import ARM3, Arm3Model
+from fxtsmc_robots.robots import ARM3_ROBOT
 
 RATE_HZ = 10_000.0
 

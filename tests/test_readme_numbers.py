@@ -3,7 +3,7 @@ source). Every figure below is recomputed from the command the README gives, thr
 behind it: `fxtsmc simulate` / `fxtsmc compare [--rate-curve]` = fxtsmc_tools.compare.run_law
 (run_closed_loop with the law of law_for_scenario; tapes shared per session, tests/conftest.py
 SessionTapes), fxtsmc_sim.metrics.tape_metrics, compare.chattering_index, and
-fxtsmc_sim.continuous.run_continuous. Physics is at 10 kHz in every row, as in the README.
+fxtsmc_tools.continuous.run_continuous. Physics is at 10 kHz in every row, as in the README.
 
 How the tolerances were chosen (measured on this machine, 2026-12-16):
 
@@ -291,7 +291,7 @@ def test_continuous_rk45_window_at_maxstep_1e_4():
     5.139e-7, 1.6307e-5, 4.839e-6 rad; 150 014 right-hand sides, about 25 s. The 10 s run's
     settling time 0.3086 s is reached in this run too. Chattering-driven (the solver step plays the
     sample period): rel 10 %."""
-    from fxtsmc_sim.continuous import SolverOptions, run_continuous
+    from fxtsmc_tools.continuous import SolverOptions, run_continuous
 
     tape, stats = run_continuous(scenario=get_scenario("paper68"), options=SolverOptions(), duration_s=2.5)
     window = tape.t >= AFTER_2_S

@@ -71,7 +71,7 @@ def test_perturbation_rejects_negative_amplitude():
 def test_a_perturbation_table_from_any_step_holds_the_per_step_floats():
     """The plant node takes τ_p in chunks: a table from step k0 is torque(k · h) for each k, bit
     for bit, and the matching slice of a table from step 0."""
-    from fxtsmc_sim.closed_loop import perturbation_table
+    from fxtsmc_sim.perturbation import perturbation_table
 
     h, k0, n = 1e-4, 98_765, 1000
     chunk = perturbation_table(PAPER_PERTURBATION, n, h, first_step=k0)

@@ -1,4 +1,4 @@
-"""The analytic arm model (fxtsmc_sim.robot) against its URDF and against PyBullet."""
+"""The analytic arm model (fxtsmc_robots.arm3) against its URDF and against PyBullet."""
 
 import xml.etree.ElementTree as ET
 
@@ -6,7 +6,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from fxtsmc_sim.robot import (ARM3, ARM3_JOINT_NAMES, ARM3_URDF_PATH, Arm3Model,
+from fxtsmc_robots.arm3 import (ARM3, ARM3_JOINT_NAMES, ARM3_URDF_PATH, Arm3Model,
                               sample_property_bounds)
 
 N_STATES = 60

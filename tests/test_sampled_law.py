@@ -94,7 +94,7 @@ def test_bad_switching_and_inputs_are_refused_with_the_reason():
 def test_the_default_inertia_bound_is_conservative_for_arm3():
     """m̂_i ≤ min_q H_ii(q), and the implicit step's gain m̂/h on inertia H stays stable:
     every eigenvalue of H(q)⁻¹ diag(m̂) below 2 (1.45 at most), over 5000 configurations."""
-    from fxtsmc_sim.robot import ARM3, Arm3Model
+    from fxtsmc_robots.arm3 import ARM3, Arm3Model
 
     model, rng = Arm3Model(ARM3), np.random.default_rng(2)
     bound = np.diag(ARM3_INERTIA_BOUND)
@@ -109,7 +109,7 @@ def test_the_default_inertia_bound_is_conservative_for_arm3():
 def test_implicit_removes_the_chattering_in_the_closed_loop():
     """paper68 at 1 kHz for 3 s: both converge; the implicit torque's total variation on
     [2, 3] s is a thousandth of the explicit one's."""
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
 
     scenario = get_scenario("paper68")

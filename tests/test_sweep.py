@@ -89,7 +89,7 @@ def test_bad_sweeps_are_clear_errors(call, message):
 
 def test_one_run_is_the_closed_loop_with_its_initial_error_and_gains():
     from fxtsmc_controller.gains import Gains
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.metrics import tape_metrics
 
     settings = SweepSettings("paper68", 1000.0, 1000.0, 9.6)

@@ -185,7 +185,7 @@ def test_lemma1_is_global_only_for_lambda_e_up_to_14():
 
 def test_b_bounds_tau_a_of_our_arm():
     """Sampled states of the arm3 model: ‖τ_a‖ (13) ≤ b(t) (15) wherever b is valid."""
-    from fxtsmc_sim.robot import ARM3, Arm3Model, sample_property_bounds
+    from fxtsmc_robots.arm3 import ARM3, Arm3Model, sample_property_bounds
 
     model = Arm3Model(ARM3)
     sampled = sample_property_bounds(model, n_samples=20000)

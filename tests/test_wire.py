@@ -13,8 +13,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
-from fxtsmc_sim.iiwa7 import IIWA7_JOINT_NAMES
-from fxtsmc_sim.robot import ARM3_JOINT_NAMES
+from fxtsmc_robots.iiwa7 import IIWA7_JOINT_NAMES
+from fxtsmc_robots.arm3 import ARM3_JOINT_NAMES
 
 # 0, a nanosecond, the last of a second, 10 s, a day: seconds and nanoseconds of every width
 STAMPS_NS = (0, 1, 999_999_999, 10_000_000_000, 86_400_123_456_789)

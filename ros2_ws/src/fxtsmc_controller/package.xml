@@ -7,6 +7,7 @@
   <maintainer email="fxtsmc@example.org">fxtsmc developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>fxtsmc_msgs_py</exec_depend>
+  <exec_depend>fxtsmc_robots</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -9,7 +9,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["config/paper.yaml", "config/iiwa7.yaml"]),
     ],
     zip_safe=False,
     maintainer="fxtsmc developers",

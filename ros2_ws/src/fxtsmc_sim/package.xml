@@ -3,11 +3,11 @@
 <package format="3">
   <name>fxtsmc_sim</name>
   <version>0.1.0</version>
-  <description>PyBullet plant, 3-DOF arm model, references, perturbations, scenarios and the in-process closed loop.</description>
+  <description>PyBullet plant, references, perturbations, scenarios, and the plant and trajectory nodes.</description>
   <maintainer email="fxtsmc@example.org">fxtsmc developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>fxtsmc_msgs_py</exec_depend>
-  <exec_depend>fxtsmc_controller</exec_depend>
+  <exec_depend>fxtsmc_robots</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

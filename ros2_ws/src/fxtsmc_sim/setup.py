@@ -10,11 +10,10 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    package_data={package_name: ["urdf/*.urdf"]},
     zip_safe=False,
     maintainer="fxtsmc developers",
     maintainer_email="fxtsmc@example.org",
-    description="PyBullet plant, 3-DOF arm model, references, perturbations, scenarios and the in-process closed loop.",
+    description="PyBullet plant, references, perturbations, scenarios, and the plant and trajectory nodes.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["plant = fxtsmc_sim.plant_node:main", "trajectory = fxtsmc_sim.trajectory_node:main"]},
 )

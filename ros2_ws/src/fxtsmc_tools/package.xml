@@ -9,6 +9,7 @@
   <exec_depend>fxtsmc_controller</exec_depend>
   <exec_depend>fxtsmc_sim</exec_depend>
   <exec_depend>fxtsmc_msgs_py</exec_depend>
+  <exec_depend>fxtsmc_robots</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -29,6 +29,7 @@ from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS, Switching
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
+from fxtsmc_robots.robots import ROBOTS
 
 REFERENCE_BUFFER = fx.REFERENCE_DEPTH  # references kept while their joint state is on its way
 WARN_PERIOD_S = 2.0
@@ -77,16 +78,12 @@ class ControllerNode(Node):
 
     @staticmethod
     def _exact_model(joints):
-        """The comparison laws' exact model: arm3's (fxtsmc_sim.robot), the only one we have.
-        Imported here, not declared in package.xml: fxtsmc_sim already depends on this package."""
-        if joints != ARM3_JOINTS:
-            return None
-        try:
-            from fxtsmc_sim.robot import ARM3, Arm3Model
-        except ImportError:
-            return None
-
-        return Arm3Model(ARM3)
+        """The comparison laws' exact model: that of the robot with these joints, if it has one
+        (only arm3 has: fxtsmc_robots.robots)."""
+        for robot in ROBOTS.values():
+            if robot.joint_names == joints and robot.analytic_model is not None:
+                return robot.analytic_model()
+        return None
 
     def _build_law(self, gains, limit, law_choice):
         name, switching = law_choice

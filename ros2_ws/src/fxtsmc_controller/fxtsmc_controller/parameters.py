@@ -24,10 +24,12 @@ import numpy as np
 from fxtsmc_controller.gains import PAPER_GAINS, GainError, Gains
 from fxtsmc_controller.laws import LAW_NAMES, PAPER_LAW
 from fxtsmc_controller.sampled_law import ARM3_INERTIA_BOUND, DEFAULT_BOUNDARY_WIDTH, SWITCHING_VARIANTS, Switching
+from fxtsmc_robots.robots import controller_parameters
 
-# The arm3 robot's URDF effort limits (fxtsmc_sim.robot.ARM3); the plant enforces its own.
-ARM3_TORQUE_LIMIT = (1000.0, 800.0, 500.0)
-ARM3_JOINTS = ("joint1", "joint2", "joint3")
+# Defaults without a params file: arm3's (fxtsmc_robots: its URDF effort limits, joint names).
+_ARM3 = controller_parameters("arm3")
+ARM3_TORQUE_LIMIT = tuple(_ARM3["torque_limit"])
+ARM3_JOINTS = tuple(_ARM3["joints"])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -33,13 +33,12 @@ from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import (
     LawTerms, _abs_power, control_torque, joint_vectors, sliding_surface, time_varying_gain,
 )
+from fxtsmc_robots.robots import controller_parameters
 
 SWITCHING_VARIANTS = ("explicit", "boundary_layer", "implicit")
 DEFAULT_BOUNDARY_WIDTH = 0.05  # φ, rad/s
-# For our arm3, kg·m²: joint 1 is decoupled and m̂_1 = min_q H_11(q) = λ_h; m̂_2, m̂_3 are
-# 0.32 × min_q H_ii(q), so that λ_max(H(q)⁻¹ diag(m̂)) ≤ 1.45 < 2 over the joint space
-# (tests/test_sampled_law.py samples it; with the whole min H_ii it reaches 4.6).
-ARM3_INERTIA_BOUND = (0.0865, 0.4, 0.16)
+# m̂ of our arm3, kg·m²: its params file says why (fxtsmc_robots/config/paper.yaml).
+ARM3_INERTIA_BOUND = tuple(controller_parameters("arm3")["inertia_bound"])
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -70,3 +70,23 @@ PAPER_PERTURBATION = SmoothPerturbation(
     frequency=[[1.3, 2.9, 4.1], [1.1, 3.7, 4.7], [1.7, 2.3, 3.1]],
     phase=[[0.0, 1.0, 2.0], [0.5, 1.5, 2.5], [0.3, 1.9, 0.7]],
 )
+
+
+def perturbation_table(perturbation, n_steps: int, time_step: float, first_step: int = 0) -> np.ndarray:
+    """τ_p at the plant times k · time_step, k = first_step .. first_step + n_steps − 1, shape
+    (n_steps, n), N·m.
+
+    One vectorised call of `perturbation.torque` on the column of times where it broadcasts
+    (SmoothPerturbation does); the same floats as calling it at each plant.time (the times are
+    the same products k · time_step, and numpy's stacked matmul gives the per-call results:
+    checked bit for bit over 10 s at 1 kHz and 10 kHz, docs/performance.md). Any other
+    perturbation is called step by step.
+    """
+    times = np.arange(first_step, first_step + n_steps) * time_step  # the products k · time_step
+    try:
+        table = np.asarray(perturbation.torque(times[:, None, None]), dtype=float)
+    except (TypeError, ValueError):
+        table = None
+    if table is None or table.ndim != 2 or table.shape[0] != n_steps:
+        table = np.array([perturbation.torque(k * time_step) for k in range(first_step, first_step + n_steps)])
+    return table

@@ -9,16 +9,12 @@ damping are set to zero and its default velocity motors are disabled, so nothing
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
-import os
-import sys
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-_LIBC = ctypes.CDLL(None)
+from fxtsmc_robots.quiet_pybullet import pybullet
 
 # PyBullet clamps joint speed to 100 rad/s by default; ours must never bind.
 MAX_JOINT_VELOCITY = 1.0e4  # rad/s
@@ -29,28 +25,23 @@ class PlantState(NamedTuple):
     q_dot: np.ndarray  # (n,) rad/s
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """PyBullet's import prints its build time on fd 1 (C stdio); keep stdout clean for --json."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "wb") as devnull:
-            os.dup2(devnull.fileno(), 1)
-        yield
-    finally:
-        _LIBC.fflush(None)  # drop what C buffered while fd 1 was /dev/null
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
-with _quiet_stdout():
-    import pybullet
-
-
 def read_urdf_effort_limits(client: int, body: int, joint_indices: list[int]) -> np.ndarray:
     """The `<limit effort>` of each joint as PyBullet parsed it, N·m."""
     return np.array([pybullet.getJointInfo(body, j, physicsClientId=client)[10] for j in joint_indices])
+
+
+def physics_steps_per_control_step(control_rate_hz: float, physics_rate_hz: float) -> int:
+    """The integer ratio physics/control; ValueError unless both are positive and it is whole."""
+    for name, rate in (("control rate", control_rate_hz), ("physics rate", physics_rate_hz)):
+        if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
+            raise ValueError(f"{name} must be a positive number of Hz, got {rate!r}")
+    ratio = physics_rate_hz / control_rate_hz
+    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ValueError(
+            f"physics rate ({physics_rate_hz:g} Hz) must be a whole multiple of the control "
+            f"rate ({control_rate_hz:g} Hz)"
+        )
+    return int(round(ratio))
 
 
 class PyBulletPlant:

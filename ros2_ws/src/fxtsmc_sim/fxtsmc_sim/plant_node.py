@@ -34,7 +34,8 @@ from std_srvs.srv import Trigger
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
-from fxtsmc_sim.closed_loop import perturbation_table, physics_steps_per_control_step
+from fxtsmc_sim.perturbation import perturbation_table
+from fxtsmc_sim.plant import physics_steps_per_control_step
 from fxtsmc_sim.plant import PyBulletPlant
 from fxtsmc_sim.scenarios import get_scenario
 

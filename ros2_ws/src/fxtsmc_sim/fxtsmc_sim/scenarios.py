@@ -4,7 +4,7 @@ paper68: q(0) = [0, 0, 90°] ⇒ e(0) = [−10°, 10°, 10°]   (eq. 68; the thi
          q_d(0) = [10°, −10°, 80°], as scenario (69) confirms)
 paper69: q(0) = [−90°, 90°, −20°] ⇒ e(0) = [−100°, 100°, −100°]   (eq. 69, Remark 8)
 Both start at rest, track PAPER_REFERENCE for 10 s under PAPER_PERTURBATION.
-iiwa7:   the KUKA iiwa of pybullet_data (fxtsmc_sim.iiwa7), the same form: six sinusoids per
+iiwa7:   the KUKA iiwa of pybullet_data (fxtsmc_robots.iiwa7), the same form: six sinusoids per
          joint (IIWA7_REFERENCE), a three-sinusoid perturbation per joint (IIWA7_PERTURBATION),
          e(0) = ±10° per joint as in (68), from rest, 10 s.
 """
@@ -12,49 +12,13 @@ iiwa7:   the KUKA iiwa of pybullet_data (fxtsmc_sim.iiwa7), the same form: six s
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 
-from fxtsmc_sim import iiwa7
+from fxtsmc_robots.robots import ARM3_ROBOT, IIWA7_ROBOT, RobotSpec
 from fxtsmc_sim.perturbation import PAPER_PERTURBATION, SmoothPerturbation
 from fxtsmc_sim.reference import PAPER_PRIMES, PAPER_REFERENCE, SinusoidSum, six_sinusoid_reference
-from fxtsmc_sim.robot import ARM3, ARM3_JOINT_NAMES, ARM3_URDF_PATH
 
-
-@dataclasses.dataclass(frozen=True)
-class RobotSpec:
-    """What the plant needs to load a robot: URDF, joints in command order, D, actuator limits."""
-
-    name: str
-    urdf_path: Path
-    joint_names: tuple[str, ...]
-    damping: tuple[float, ...]  # diagonal of D, N·m·s/rad
-    effort_limits: tuple[float, ...]  # N·m, as in the URDF
-    position_limits: tuple[tuple[float, float], ...] | None = None  # (lower, upper) rad; None: none
-
-    @property
-    def n_joints(self) -> int:
-        return len(self.joint_names)
-
-
-ARM3_ROBOT = RobotSpec(
-    name="arm3",
-    urdf_path=ARM3_URDF_PATH,
-    joint_names=ARM3_JOINT_NAMES,
-    damping=ARM3.damping,
-    effort_limits=ARM3.effort_limits,
-)
-
-IIWA7_ROBOT = RobotSpec(
-    name="iiwa7",
-    urdf_path=iiwa7.IIWA7_URDF_PATH,
-    joint_names=iiwa7.IIWA7_JOINT_NAMES,
-    damping=iiwa7.IIWA7_DAMPING,
-    effort_limits=iiwa7.IIWA7_EFFORT_LIMITS,
-    position_limits=iiwa7.IIWA7_POSITION_LIMITS,
-)
-ROBOTS = {robot.name: robot for robot in (ARM3_ROBOT, IIWA7_ROBOT)}
 
 # q_d(0) = [10, 30, -10, -60, 10, 45, 10] deg: a bent arm away from the stretched-up singularity.
 # Joints 1-3 keep the paper's primes; joints 4-7 use primes <= 71 chosen the same way (no two of a

@@ -43,7 +43,7 @@ import numpy as np
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
-from fxtsmc_sim.closed_loop import run_closed_loop
+from fxtsmc_tools.closed_loop import run_closed_loop
 from fxtsmc_sim.plant import PyBulletPlant, pybullet
 from fxtsmc_sim.scenarios import get_scenario
 

@@ -83,14 +83,10 @@ def recorder_command(bag_dir: Path) -> list[str]:
 
 def params_file_for(scenario: str) -> Path:
     """The controller's params file for the scenario's robot (config/paper.yaml for arm3,
-    config/iiwa7.yaml for iiwa7), from fxtsmc_controller's share."""
-    from ament_index_python.packages import get_package_share_directory
-
-    from fxtsmc_controller.robot_gains import controller_config
+    config/iiwa7.yaml for iiwa7), from the robots room (fxtsmc_robots)."""
     from fxtsmc_sim.scenarios import get_scenario
 
-    name = controller_config(get_scenario(scenario).robot.name).params_file
-    return Path(get_package_share_directory("fxtsmc_controller")) / "config" / name
+    return get_scenario(scenario).robot.params_file
 
 
 class _Progress:

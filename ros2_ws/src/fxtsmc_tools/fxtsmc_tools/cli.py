@@ -37,7 +37,7 @@ def positive_number(text: str) -> float:
 
 def _scenario_and_duration(args: argparse.Namespace, parser: argparse.ArgumentParser):
     """The scenario and horizon of a run, the rates checked; argparse's error otherwise."""
-    from fxtsmc_sim.closed_loop import physics_steps_per_control_step
+    from fxtsmc_sim.plant import physics_steps_per_control_step
     from fxtsmc_sim.scenarios import get_scenario
 
     try:
@@ -53,7 +53,7 @@ def _scenario_and_duration(args: argparse.Namespace, parser: argparse.ArgumentPa
 
 def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     # Imported here so that `fxtsmc --help` does not load PyBullet.
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.metrics import tape_metrics
 
     from fxtsmc_tools.tables import metrics_table
@@ -99,8 +99,8 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 def _simulate_continuous(args, parser, scenario, duration) -> int:
     """`simulate --continuous`: the model (1) integrated with the law (8) in every RHS call
-    (fxtsmc_sim.continuous); --control-rate is the tape's sample grid."""
-    from fxtsmc_sim.continuous import SolverOptions, SolverStalled, run_continuous
+    (fxtsmc_tools.continuous); --control-rate is the tape's sample grid."""
+    from fxtsmc_tools.continuous import SolverOptions, SolverStalled, run_continuous
     from fxtsmc_sim.metrics import tape_metrics
 
     from fxtsmc_tools.tables import metrics_table
@@ -193,10 +193,9 @@ def law_for_scenario(name: str, scenario, switching):
     (arm3 only); ValueError otherwise."""
     from fxtsmc_controller.laws import make_law
     from fxtsmc_controller.robot_gains import controller_config
-    from fxtsmc_sim.robot import ARM3, Arm3Model
 
     config = controller_config(scenario.robot.name)
-    model = Arm3Model(ARM3) if scenario.robot.name == "arm3" else None
+    model = None if scenario.robot.analytic_model is None else scenario.robot.analytic_model()
     return make_law(name, gains=config.gains, torque_limit=config.torque_limit, switching=switching, model=model)
 
 
@@ -258,7 +257,7 @@ def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
 def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     import dataclasses
 
-    from fxtsmc_sim.robot import ARM3, Arm3Model, sample_property_bounds
+    from fxtsmc_robots.arm3 import ARM3, Arm3Model, sample_property_bounds
 
     samples = args.samples if args.samples is not None else (200_000 if args.robot == "arm3" else 20_000)
     if samples < 1:
@@ -283,8 +282,8 @@ def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 def _robot_iiwa7(args: argparse.Namespace, samples: int) -> int:
     import dataclasses
 
-    from fxtsmc_sim.scenarios import IIWA7_ROBOT
-    from fxtsmc_sim.urdf_model import sample_urdf_property_bounds
+    from fxtsmc_robots.robots import IIWA7_ROBOT
+    from fxtsmc_robots.urdf_model import sample_urdf_property_bounds
 
     bounds = sample_urdf_property_bounds(IIWA7_ROBOT, n_samples=samples, seed=args.seed)
     spec = {"urdf_path": str(IIWA7_ROBOT.urdf_path), "joint_names": list(IIWA7_ROBOT.joint_names),

@@ -51,7 +51,7 @@ def run_law(name: str, scenario, control_rate_hz: float, physics_rate_hz: float,
     """The tape of law `name` on `scenario` (the paper's law for "fxtsmc", sampled as
     `switching` says, explicit by default)."""
     from fxtsmc_controller.sampled_law import Switching
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
 
     from fxtsmc_tools.cli import law_for_scenario
 
@@ -269,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from fxtsmc_sim.closed_loop import physics_steps_per_control_step
+    from fxtsmc_sim.plant import physics_steps_per_control_step
     from fxtsmc_sim.scenarios import get_scenario
 
     parser = build_parser()

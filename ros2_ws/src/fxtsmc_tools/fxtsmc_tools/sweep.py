@@ -211,7 +211,7 @@ def _per_joint(prefix: str, values) -> dict:
 def run_spec(settings: SweepSettings, spec: RunSpec) -> dict:
     """Run one spec in this process; one flat row: spec columns, then `tape_metrics` columns,
     then settled / converged (see the module docstring)."""
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.metrics import tape_metrics
 
     tape = run_closed_loop(

@@ -92,7 +92,7 @@ def arm_inputs(samples: int, margin: float):
     scenarios' reference and perturbation."""
     from fxtsmc_sim.perturbation import PAPER_PERTURBATION
     from fxtsmc_sim.reference import PAPER_REFERENCE
-    from fxtsmc_sim.robot import ARM3, Arm3Model, sample_property_bounds
+    from fxtsmc_robots.arm3 import ARM3, Arm3Model, sample_property_bounds
 
     model = Arm3Model(ARM3)
     sampled = sample_property_bounds(model, n_samples=samples, seed=0)
@@ -154,7 +154,7 @@ def fit_decay_rate(t: np.ndarray, e: np.ndarray, s: np.ndarray, steady_from: flo
 def measure_sliding_rate(name: str, gains: Gains, rate_hz: float, duration_s: float):
     """A short run of `name` at `rate_hz` (control = physics), fitting the sliding-phase decay
     rate of every joint (fit_decay_rate; the last quarter of the run is the steady part)."""
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
 
     tape = run_closed_loop(scenario=get_scenario(name), control_rate_hz=rate_hz, physics_rate_hz=rate_hz,
@@ -169,7 +169,7 @@ def measure_sliding_rate(name: str, gains: Gains, rate_hz: float, duration_s: fl
 
 def lumped_torque_along(tape, gains: Gains, reference):
     """τ_a of (13) along a tape, from the analytic model (N·m, shape (m, n))."""
-    from fxtsmc_sim.robot import ARM3, Arm3Model
+    from fxtsmc_robots.arm3 import ARM3, Arm3Model
 
     model = Arm3Model(ARM3)
     q_ddot_d = np.array([reference.sample(t).q_ddot_d for t in tape.t])
@@ -183,7 +183,7 @@ def measure_scenario(name: str, gains: Gains, report: theory.TheoryReport, contr
                      physics_rate_hz: float, duration_s: float | None = None):
     """Run one scenario and measure what the theory predicts (`measure_tape`). Returns (summary
     dict, tape, per-sample extras)."""
-    from fxtsmc_sim.closed_loop import run_closed_loop
+    from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
 
     tape = run_closed_loop(scenario=get_scenario(name), control_rate_hz=control_rate_hz,
@@ -197,7 +197,7 @@ def measure_tape(tape, gains: Gains, report: theory.TheoryReport):
     `gains`: when V(s) of (26) stays ≤ 1, when s and e settle (S_SETTLED_RAD_S, E_SETTLED_RAD),
     sliding-phase fits, ‖τ_a‖ (13) against b(t) (15) and against what (16)-(17) ask.
     Returns (summary dict, per-sample extras)."""
-    from fxtsmc_sim.robot import ARM3, Arm3Model
+    from fxtsmc_robots.arm3 import ARM3, Arm3Model
     from fxtsmc_sim.scenarios import get_scenario
 
     scenario = get_scenario(tape.scenario)
@@ -473,7 +473,7 @@ def main(argv: list[str] | None = None) -> int:
         if gains.n_joints != 3:
             raise UsageError(f"--gains: arm3 has 3 joints, the gains have {gains.n_joints} entries per joint")
         if args.measure:
-            from fxtsmc_sim.closed_loop import physics_steps_per_control_step
+            from fxtsmc_sim.plant import physics_steps_per_control_step
 
             try:
                 physics_steps_per_control_step(args.control_rate, args.physics_rate)

@@ -12,8 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from fxtsmc_sim.plant import pybullet
-from fxtsmc_sim.robot import PropertyBounds
+from fxtsmc_robots.quiet_pybullet import pybullet
+from fxtsmc_robots.arm3 import PropertyBounds
 
 
 class JointFacts(NamedTuple):

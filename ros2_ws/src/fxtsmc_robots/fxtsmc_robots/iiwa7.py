@@ -10,7 +10,7 @@ arm3. Effort limits 300 N·m per joint (the URDF's; the real LBR iiwa 7 R800 has
 The wrist is very light: H_77 ≈ 0.001 kg·m² and the effective inertia 1/(H⁻¹)_66 ≈ 0.008
 kg·m², against about 1.4 kg·m² at the shoulder, so the gains (config/iiwa7.yaml) scale
 with each joint's inertia. Numbers only here (no PyBullet import); the sampled bounds of
-H(q) are `fxtsmc_sim.urdf_model.sample_urdf_property_bounds`.
+H(q) are `fxtsmc_robots.urdf_model.sample_urdf_property_bounds`.
 """
 
 from __future__ import annotations

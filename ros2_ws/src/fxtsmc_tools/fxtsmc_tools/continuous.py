@@ -30,8 +30,8 @@ from scipy.integrate import RK45
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import LawTerms, control_torque, sliding_surface, switching_term, time_varying_gain
-from fxtsmc_sim.closed_loop import TAPE_SIGNALS, Tape
-from fxtsmc_sim.robot import Arm3Model
+from fxtsmc_tools.closed_loop import TAPE_SIGNALS, Tape
+from fxtsmc_robots.arm3 import Arm3Model
 from fxtsmc_sim.scenarios import Scenario
 
 SOLVERS = ("rk45", "rk4")

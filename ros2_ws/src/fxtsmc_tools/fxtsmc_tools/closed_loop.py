@@ -14,8 +14,9 @@ import numpy as np
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import LawTerms, control_torque
-from fxtsmc_controller.robot_gains import CONTROLLER_CONFIGS
-from fxtsmc_sim.plant import PyBulletPlant
+from fxtsmc_controller.robot_gains import controller_config
+from fxtsmc_sim.perturbation import perturbation_table
+from fxtsmc_sim.plant import PyBulletPlant, physics_steps_per_control_step
 from fxtsmc_sim.reference import ReferenceSample, SinusoidSum
 from fxtsmc_sim.scenarios import Scenario
 
@@ -55,40 +56,6 @@ class Tape:
         return self.q_dot - self.q_dot_d
 
 
-def physics_steps_per_control_step(control_rate_hz: float, physics_rate_hz: float) -> int:
-    """The integer ratio physics/control; ValueError unless both are positive and it is whole."""
-    for name, rate in (("control rate", control_rate_hz), ("physics rate", physics_rate_hz)):
-        if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
-            raise ValueError(f"{name} must be a positive number of Hz, got {rate!r}")
-    ratio = physics_rate_hz / control_rate_hz
-    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ValueError(
-            f"physics rate ({physics_rate_hz:g} Hz) must be a whole multiple of the control "
-            f"rate ({control_rate_hz:g} Hz)"
-        )
-    return int(round(ratio))
-
-
-def perturbation_table(perturbation, n_steps: int, time_step: float, first_step: int = 0) -> np.ndarray:
-    """τ_p at the plant times k · time_step, k = first_step .. first_step + n_steps − 1, shape
-    (n_steps, n), N·m.
-
-    One vectorised call of `perturbation.torque` on the column of times where it broadcasts
-    (SmoothPerturbation does); the same floats as calling it at each plant.time (the times are
-    the same products k · time_step, and numpy's stacked matmul gives the per-call results:
-    checked bit for bit over 10 s at 1 kHz and 10 kHz, docs/performance.md). Any other
-    perturbation is called step by step.
-    """
-    times = np.arange(first_step, first_step + n_steps) * time_step  # the products k · time_step
-    try:
-        table = np.asarray(perturbation.torque(times[:, None, None]), dtype=float)
-    except (TypeError, ValueError):
-        table = None
-    if table is None or table.ndim != 2 or table.shape[0] != n_steps:
-        table = np.array([perturbation.torque(k * time_step) for k in range(first_step, first_step + n_steps)])
-    return table
-
-
 def reference_table(reference, times: np.ndarray) -> list[ReferenceSample]:
     """`reference.sample(t)` for each t in `times`. For a SinusoidSum, the formula of its
     `sample` on all times at once: the same elementwise products and the same reductions over
@@ -118,8 +85,8 @@ def run_closed_loop(
     with `gains` and the torque limit of the robot's controller configuration
     (fxtsmc_controller.robot_gains; the paper's gains and the effort limits for arm3), unless
     `controller` is given: any `controller(q, q_dot, reference_sample) -> LawTerms`."""
-    config = CONTROLLER_CONFIGS.get(scenario.robot.name)
-    gains = (Gains() if config is None else config.gains) if gains is None else gains
+    config = controller_config(scenario.robot.name)
+    gains = config.gains if gains is None else gains
     if gains.n_joints != scenario.robot.n_joints:
         raise ValueError(f"gains are for {gains.n_joints} joints, the robot has {scenario.robot.n_joints}")
     substeps = physics_steps_per_control_step(control_rate_hz, physics_rate_hz)
@@ -128,8 +95,7 @@ def run_closed_loop(
         raise ValueError(f"duration must be a positive number of seconds, got {duration_s!r}")
     m, n = int(round(duration_s * control_rate_hz)), scenario.robot.n_joints
     robot = scenario.robot
-    # The controller's saturation: its configuration's (≤ the actuators'), else the effort limits.
-    torque_limit = np.asarray(robot.effort_limits if config is None else config.torque_limit, dtype=float)
+    torque_limit = np.asarray(config.torque_limit, dtype=float)  # the controller's (≤ the actuators')
     if controller is None:
         def controller(q, q_dot, ref):
             return control_torque(q, q_dot, ref.q_d, ref.q_dot_d, gains, torque_limit)

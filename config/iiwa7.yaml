@@ -1,1 +1,0 @@
-../ros2_ws/src/fxtsmc_controller/config/iiwa7.yaml

@@ -1,0 +1,84 @@
+"""The robots of the suite, one row each: every fact a plant, a controller or an experiment needs.
+
+Adding a robot means adding a row here (and its URDF and parameters file next to this module):
+the plant loads `urdf_path` with `joint_names`, `damping` and `effort_limits`; the controller
+reads its default parameters (gains, torque limit, law, switching and the implicit variant's
+inertia bound) from `params_file` (`controller_parameters`); laws that need an exact model use
+`analytic_model`, which only arm3 has.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from pathlib import Path
+from typing import Callable
+
+import yaml
+
+from fxtsmc_robots import iiwa7
+from fxtsmc_robots.arm3 import ARM3, ARM3_JOINT_NAMES, ARM3_URDF_PATH, Arm3Model
+
+CONFIG_DIR = Path(__file__).parent / "config"  # the controller's parameters files, one per robot
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotSpec:
+    """One robot: URDF, joints in command order, D, actuator limits, what the controller needs."""
+
+    name: str
+    urdf_path: Path
+    joint_names: tuple[str, ...]
+    damping: tuple[float, ...]  # diagonal of D, N·m·s/rad
+    effort_limits: tuple[float, ...]  # N·m, as in the URDF (the plant enforces them)
+    params_file: Path  # the controller node's parameters (gains, torque limit, law, switching)
+    position_limits: tuple[tuple[float, float], ...] | None = None  # (lower, upper) rad; None: none
+    analytic_model: Callable[[], object] | None = None  # H, C, D, g in closed form, if known
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+
+ARM3_ROBOT = RobotSpec(
+    name="arm3",
+    urdf_path=ARM3_URDF_PATH,
+    joint_names=ARM3_JOINT_NAMES,
+    damping=ARM3.damping,
+    effort_limits=ARM3.effort_limits,
+    params_file=CONFIG_DIR / "paper.yaml",
+    analytic_model=lambda: Arm3Model(ARM3),
+)
+
+IIWA7_ROBOT = RobotSpec(
+    name="iiwa7",
+    urdf_path=iiwa7.IIWA7_URDF_PATH,
+    joint_names=iiwa7.IIWA7_JOINT_NAMES,
+    damping=iiwa7.IIWA7_DAMPING,
+    effort_limits=iiwa7.IIWA7_EFFORT_LIMITS,
+    params_file=CONFIG_DIR / "iiwa7.yaml",
+    position_limits=iiwa7.IIWA7_POSITION_LIMITS,
+)
+
+ROBOTS = {robot.name: robot for robot in (ARM3_ROBOT, IIWA7_ROBOT)}
+
+
+def get_robot(name: str) -> RobotSpec:
+    """The robot called `name`; KeyError listing the known ones."""
+    try:
+        return ROBOTS[name]
+    except KeyError:
+        raise KeyError(f"unknown robot {name!r}; known: {', '.join(sorted(ROBOTS))}") from None
+
+
+@functools.cache
+def _parameters_file(path: Path) -> dict:
+    return yaml.safe_load(path.read_text())["fxtsmc_controller"]["ros__parameters"]
+
+
+def controller_parameters(name: str) -> dict:
+    """The controller node's default parameters for robot `name`, as its params file holds them
+    (a new dict each call). A file may leave out `torque_limit`: then it is the URDF's effort
+    limits, filled in here."""
+    robot = get_robot(name)
+    return {"torque_limit": list(robot.effort_limits), **_parameters_file(robot.params_file)}
