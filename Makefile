@@ -19,8 +19,9 @@ demo: $(BUILT)
 test: $(BUILT)
 	$(ENV) python -m pytest
 
+# The benchmark harnesses live in benchmarks/ (not installed with the packages).
 bench: $(BUILT)
-	$(ENV) python -m fxtsmc_tools.bench
+	$(ENV) python benchmarks/bench.py
 
 build: $(BUILT)
 
@@ -35,7 +36,10 @@ $(VENV)/.deps: requirements.txt constraints.txt
 # the ament index in install/<pkg>/share/. Our `ros2` goes into a folder that env.sh puts at
 # the end of PATH, and only where no other `ros2` exists, so a real ros2cli always wins.
 $(BUILT): $(VENV)/.deps $(PACKAGE_FILES)
-	rm -rf ros2_ws/src/*/build ros2_ws/src/*/*.egg-info
+	# Fresh copies of the packages' modules: colcon would keep an installed module whose source
+	# is gone (e.g. the harnesses moved to benchmarks/).
+	rm -rf ros2_ws/src/*/build ros2_ws/src/*/*.egg-info ros2_ws/build/*/build/lib \
+		ros2_ws/install/*/lib/python3*/site-packages/fxtsmc_*
 	mkdir -p ros2_ws/log
 	source $(VENV)/bin/activate && cd ros2_ws && \
 		colcon --log-base log build --build-base build --install-base install \

@@ -1,19 +1,54 @@
 """Shared fixtures. Processes started by tests keep DDS on this machine and get a ROS domain of
-their own, so parallel test runs do not hear each other."""
+their own, claimed with a file lock, so parallel test runs do not hear each other."""
 
+import fcntl
 import itertools
 import os
 import subprocess
+import tempfile
+import time
+from pathlib import Path
 
 import pytest
 
-_domains = itertools.count()
+# Domains 0-101 map to UDP ports below Linux's ephemeral range (ROS 2's domain ID guide);
+# FXTSMC_TEST_DOMAINS=LO-HI sets another range (e.g. to leave room for a graph of your own).
+_DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "fxtsmc-test-domains"
+_held_domains: list[tuple[int, int]] = []  # (domain, locked fd), held until this process exits
+_domain_draws = itertools.count()
+
+
+def _domain_range() -> range:
+    low, high = (int(x) for x in os.environ.get("FXTSMC_TEST_DOMAINS", "1-101").split("-"))
+    return range(low, high + 1)
 
 
 def fresh_domain_id() -> int:
-    """A ROS_DOMAIN_ID in 1..100 for this test process (FXTSMC_TEST_DOMAIN_BASE pins the base)."""
-    base = int(os.environ.get("FXTSMC_TEST_DOMAIN_BASE", os.getpid()))
-    return 1 + (base + next(_domains)) % 100
+    """A ROS_DOMAIN_ID that no other test process on this machine uses: each one is claimed by
+    an exclusive lock on a file in the temp folder, held until this process exits, so that two
+    test runs at once never hear each other (a domain shared by two runs mixes their graphs).
+    When this process holds every free one, it reuses its own oldest (whose test has ended)."""
+    domains = _domain_range()
+    start = int(os.environ.get("FXTSMC_TEST_DOMAIN_BASE", os.getpid())) + next(_domain_draws)
+    _DOMAIN_LOCKS.mkdir(exist_ok=True)
+    held = {domain for domain, _ in _held_domains}
+    for k in range(len(domains)):
+        domain = domains[(start + k) % len(domains)]
+        if domain in held:
+            continue
+        fd = os.open(_DOMAIN_LOCKS / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        _held_domains.append((domain, fd))
+        return domain
+    if not _held_domains:
+        raise RuntimeError(f"every ROS domain in {domains} is held by other test runs")
+    domain, fd = _held_domains.pop(0)
+    _held_domains.append((domain, fd))
+    return domain
 
 
 def terminate(process: subprocess.Popen, timeout_s: float) -> None:
@@ -107,3 +142,28 @@ def paper68_10khz(session_tapes):
 def paper69_10khz(session_tapes):
     """paper69, control and physics at 10 kHz, 10 s (README Tables 1-2, "paper69, 10 kHz")."""
     return session_tapes.get("paper69", 10_000.0)
+
+
+@pytest.fixture
+def probe(ros_env):
+    """An rclpy node in the subprocesses' domain (ros_env's): (node, executor)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node("fxtsmc_test_probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    yield node, executor
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def spin_until(executor, done, timeout_s: float = 120.0) -> bool:
+    """Spin until done() or the deadline (which only bounds a failure); done()'s last answer."""
+    deadline = time.monotonic() + timeout_s
+    while not done() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    return done()

@@ -1,7 +1,8 @@
-"""The bench's DDS ping-pong limit (fxtsmc_tools.dds_pingpong), both payloads, over real DDS
+"""The bench's DDS ping-pong limit (benchmarks/dds_pingpong.py), both payloads, over real DDS
 between two processes: every round trip answered."""
 
 import json
+import pathlib
 import subprocess
 import sys
 
@@ -9,7 +10,7 @@ import pytest
 
 from conftest import terminate
 
-MODULE = [sys.executable, "-m", "fxtsmc_tools.dds_pingpong"]
+MODULE = [sys.executable, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "dds_pingpong.py")]
 
 
 @pytest.mark.parametrize("payload", ["serialized", "objects"])

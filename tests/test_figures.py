@@ -76,8 +76,6 @@ def paper68_figures(session_tapes):
     with the tape they were drawn from."""
     import matplotlib.pyplot as plt
 
-    from fxtsmc_tools.closed_loop import run_closed_loop
-    from fxtsmc_sim.scenarios import get_scenario
     from fxtsmc_tools.figures import build_figures
 
     tape = session_tapes.get("paper68", 1000)

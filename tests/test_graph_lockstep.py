@@ -26,9 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -36,6 +34,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from conftest import spin_until
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
 from fxtsmc_msgs_py import interface as fx
@@ -70,27 +69,6 @@ def stop(processes) -> None:
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait(timeout=5)
-
-
-@pytest.fixture
-def probe(ros_env):
-    """An rclpy node in the subprocesses' domain: (node, executor)."""
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
-    node = rclpy.create_node("fxtsmc_test_probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
-
-
-def spin_until(executor, done, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not done() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-    return done()
 
 
 def call(executor, client, request, timeout_s: float = DEADLINE_S):
@@ -311,10 +289,10 @@ def test_live_gain_set_is_validated_and_applied_at_the_next_step(controller):
 
 def test_law_and_switching_set_at_run_time_take_effect_at_the_next_step(controller):
     """`ros2 param set /fxtsmc_controller law|switching ...` (the SetParameters service it calls):
-    validated with a reason, and the step right after the set runs the new law."""
+    validated with a reason, and the step right after the set runs the new law, whose name the
+    diagnostics' labels carry from that step on (law=NAME, switching=NAME)."""
     from fxtsmc_controller.comparison_laws import ComputedTorquePD
-    from fxtsmc_controller.laws import LAW_NAMES
-    from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS, Switching, sampled_control_torque
+    from fxtsmc_controller.sampled_law import Switching, sampled_control_torque
     from fxtsmc_robots.arm3 import ARM3, Arm3Model
 
     executor, set_client = controller.executor, controller.set_client
@@ -326,7 +304,10 @@ def test_law_and_switching_set_at_run_time_take_effect_at_the_next_step(controll
 
     tau, _, blocks = controller.step(1_000_000, **state)
     paper = lambda q, q_dot, ref: control_torque(q, q_dot, ref[0], ref[1], Gains(), limit)  # noqa: E731
-    assert np.array_equal(tau, expected(1_000_000, paper)) and blocks["law"][0] == 0.0
+    assert np.array_equal(tau, expected(1_000_000, paper))
+    assert blocks["law"] == "fxtsmc" and blocks["switching"] == "explicit"
+    labels = [dim.label for dim in controller.diagnostics[-1].layout.dim]
+    assert "law=fxtsmc" in labels and "switching=explicit" in labels
     for name, bad, rule in (("law", "pid", "law: must be one of"), ("switching", "smooth", "switching: must be one of"),
                             ("control_period_s", -1.0, "control_period_s: must be a finite number > 0"),
                             ("boundary_width", "wide", "boundary_width: must be a real number"),
@@ -335,14 +316,14 @@ def test_law_and_switching_set_at_run_time_take_effect_at_the_next_step(controll
         assert not result.successful and result.reason.startswith(rule), (name, result.reason)
     assert set_parameter(executor, set_client, "law", "computed_torque").successful
     tau, answers_ns, blocks = controller.step(2_000_000, **state)
-    assert answers_ns == 2_000_000 and blocks["law"][0] == LAW_NAMES.index("computed_torque")
+    assert answers_ns == 2_000_000 and blocks["law"] == "computed_torque" and blocks["switching"] == "explicit"
     assert np.array_equal(tau, expected(2_000_000, ComputedTorquePD(Arm3Model(ARM3), limit)))
     assert set_parameter(executor, set_client, "law", "fxtsmc").successful
     assert set_parameter(executor, set_client, "switching", "implicit").successful
     assert set_parameter(executor, set_client, "control_period_s", 0.002).successful
     tau, _, blocks = controller.step(3_000_000, **state)
     implicit = Switching("implicit", period_s=0.002)
-    assert blocks["law"][0] == 0.0 and blocks["switching"][0] == SWITCHING_VARIANTS.index("implicit")
+    assert blocks["law"] == "fxtsmc" and blocks["switching"] == "implicit"
     assert np.array_equal(tau, expected(3_000_000, lambda q, q_dot, ref: sampled_control_torque(
         q, q_dot, ref[0], ref[1], Gains(), limit, implicit)))
     assert blocks["gain_updates"][0] == 2.0  # one swap per step that followed sets

@@ -86,18 +86,49 @@ def test_reference_round_trip():
 
 def test_diagnostics_are_self_describing():
     blocks = dict(t=0.001, e=[1.0, 2.0, 3.0], e_dot=[4.0, 5.0, 6.0], s=[7.0, 8.0, 9.0],
-                  tau=[-1.0, -2.0, -3.0], k=2.5, theorem_ok=1.0, law=0.0, switching=2.0, commands=1.0,
+                  tau=[-1.0, -2.0, -3.0], k=2.5, theorem_ok=1.0, law="ntsm", switching="implicit", commands=1.0,
                   bad_joint_states=0.0, bad_references=0.0, gain_updates=0.0)
     msg = fx.diagnostics_msg(**blocks)
-    assert [dim.label for dim in msg.layout.dim] == list(fx.DIAGNOSTIC_BLOCKS)
+    # law and switching by name, in the label (a block of no entries), never by position
+    assert [dim.label for dim in msg.layout.dim] == [
+        {"law": "law=ntsm", "switching": "switching=implicit"}.get(label, label) for label in fx.DIAGNOSTIC_BLOCKS]
+    assert [dim.size for dim in msg.layout.dim] == [1, 3, 3, 3, 3, 1, 1, 0, 0, 1, 1, 1, 1]
+    assert len(msg.data) == 19  # t, 4 × 3 joint entries, k, theorem_ok and the 4 counters
     decoded = fx.decode_blocks(msg)
+    assert list(decoded) == list(fx.DIAGNOSTIC_BLOCKS)
     for label, value in blocks.items():
-        assert decoded[label].tolist() == np.atleast_1d(value).tolist()
+        if label in fx.DIAGNOSTIC_NAMED_BLOCKS:
+            assert decoded[label] == value
+        else:
+            assert decoded[label].tolist() == np.atleast_1d(value).tolist()
+    assert fx.diagnostics_names(decoded) == {"law": "ntsm", "switching": "implicit"}
     with pytest.raises(ValueError, match="expected blocks"):
         fx.diagnostics_msg(t=0.0)
+    with pytest.raises(ValueError, match="law and switching are names"):
+        fx.diagnostics_msg(**dict(blocks, law=3.0))
     msg.data = msg.data[:-1]
     with pytest.raises(ValueError, match="do not add up"):
         fx.decode_blocks(msg)
+
+
+def test_named_blocks_are_read_by_a_label_split_and_old_positions_by_the_frozen_tables():
+    # A reader without our code: split each size-0 label at its first "=".
+    msg = fx.blocks_msg({"t": 1.0, "law": "boundary_layer_smc", "x": [2.0]})
+    assert [(dim.label, dim.size) for dim in msg.layout.dim] == [("t", 1), ("law=boundary_layer_smc", 0), ("x", 1)]
+    assert fx.split_label("law=boundary_layer_smc", 0) == ("law", "boundary_layer_smc")
+    assert fx.split_label("a=b", 2) == ("a=b", None)  # numbers under a label with "=": not a name
+    assert fx.decode_blocks(msg)["law"] == "boundary_layer_smc"
+    with pytest.raises(ValueError, match="name block"):
+        fx.blocks_msg({"law": ""})
+    # A bag recorded before the names: positions in LAW_NAMES / SWITCHING_VARIANTS as they were
+    # then (commit 48c982c), frozen in INDEXED_NAMES.
+    old = {"law": np.array([3.0]), "switching": np.array([1.0])}
+    assert fx.diagnostics_names(old) == {"law": "ntsm", "switching": "boundary_layer"}
+    assert fx.INDEXED_NAMES == {"law": ("fxtsmc", "computed_torque", "boundary_layer_smc", "ntsm"),
+                                "switching": ("explicit", "boundary_layer", "implicit")}
+    for bad in (np.array([4.0]), np.array([0.5]), np.array([]), None):
+        with pytest.raises(ValueError, match="neither a name"):
+            fx.diagnostics_names({"law": bad, "switching": "explicit"})
 
 
 def test_perturbation_blocks():

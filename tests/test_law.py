@@ -10,6 +10,7 @@ from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import (
     control_torque,
     error_shaping,
+    readable_control_torque,
     sliding_surface,
     switching_term,
     time_varying_gain,
@@ -203,3 +204,86 @@ def test_bad_input_raises_a_clear_error(bad, message):
     args.update(bad)
     with pytest.raises(ValueError, match=message):
         control_torque(gains=PAPER, **args)
+
+
+# --- the fast path (control_torque) against the readable functions, bit for bit --------------
+
+
+def _bits(x) -> bytes:
+    """The IEEE bits of a float or float array (so -0.0 ≠ 0.0 and NaN payloads count)."""
+    return np.asarray(x, dtype=np.float64).tobytes()
+
+
+def _samples(n: int, rng: np.random.Generator):
+    """(q, q̇, q_d, q̇_d) over many scales: every entry with its own magnitude 10^u, u uniform
+    in [−300, 300]; one scale for all (1e-300 … 1e300, and around the fast path's switch-overs:
+    Σx² near overflow at 1e150, exp(p ln|e|) at |e| ≈ 1e141 and exp(λ_s ln|s|) at |s| ≈ 1e154,
+    where the unsaturated torque becomes ±inf); exact zeros (e = 0, ė = 0, a zero on some
+    joints, an all-zero state); mixed signs throughout (normal draws)."""
+    for u in np.linspace(-300.0, 300.0, 61):
+        yield tuple(rng.normal(size=(4, n)) * 10.0**u)
+    for u in np.linspace(135.0, 160.0, 51):
+        yield tuple(rng.normal(size=(4, n)) * 10.0**u)
+    for _ in range(300):
+        yield tuple(rng.normal(size=(4, n)) * 10.0 ** rng.uniform(-300.0, 300.0, size=(4, n)))
+    for _ in range(200):
+        x = rng.normal(size=(4, n)) * 10.0 ** rng.uniform(-3.0, 3.0)
+        x[rng.random(size=(4, n)) < 0.3] = 0.0
+        yield tuple(x)
+    for _ in range(50):
+        q, q_dot = rng.normal(size=(2, n)) * 10.0 ** rng.uniform(-8.0, 2.0)
+        yield q, q_dot, q.copy(), rng.normal(size=n)  # e = 0
+        yield q, q_dot, rng.normal(size=n), q_dot.copy()  # ė = 0
+        yield q, q_dot, q.copy(), q_dot.copy()  # on the reference: s = 0
+    yield tuple(np.zeros((4, n)))
+    yield tuple(np.full((4, n), -0.0))
+
+
+def _gain_sets(n: int):
+    base = PAPER if n == 3 else Gains.uniform(n)
+    zeros = [0.0] * n
+    return (base, base.replace(k_v=zeros), base.replace(k_v=zeros, k_s=zeros, k_poly=[0.0] * 8),
+            base.replace(lambda_s=[50.0] * n, k_e=zeros))
+
+
+def _switching_cases(n: int, rng: np.random.Generator):
+    """(label, sampler, smooth_saturated) for every switching variant, and a held mode as the
+    continuous-time run's zero-crossing solver passes."""
+    from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS, Switching
+
+    for variant in SWITCHING_VARIANTS:
+        default = Switching(variant) if n == 3 else Switching(variant, inertia_bound=(0.2,))  # arm3's m̂ has 3
+        for switching in (default, Switching(variant, period_s=1e-5, boundary_width=1e-3,
+                                                        inertia_bound=(1e-3,))):
+            yield variant, switching.sampler(n), variant != "explicit"
+    mode = np.where(rng.random(n) < 0.5, -1.0, 1.0)
+    yield "held mode", lambda s, tau_c, magnitude: mode, False
+
+
+@pytest.mark.parametrize("n", [3, 7])
+def test_fast_path_equals_the_readable_functions_bit_for_bit(n):
+    """control_torque's fast path (Python floats) against readable_control_torque (error_shaping,
+    sliding_surface, time_varying_gain, torque_from_surface), identical float bits in every field
+    of LawTerms, for every switching variant, saturated (three limits) and not, zero gains."""
+    rng = np.random.default_rng(1000 + n)
+    samples = list(_samples(n, rng))
+    limits = (None, np.full(n, 500.0), np.full(n, 1e-3), np.full(n, 1e300))
+    compared = 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # neither path may warn
+        for gains in _gain_sets(n):
+            for label, sampler, smooth_saturated in _switching_cases(n, rng):
+                for limit in limits:
+                    if smooth_saturated and limit is None:
+                        continue
+                    for q, q_dot, q_d, q_dot_d in samples:
+                        args = (q, q_dot, q_d, q_dot_d, gains, limit, sampler, smooth_saturated)
+                        fast, readable = control_torque(*args), readable_control_torque(*args)
+                        for field in fast._fields:
+                            assert _bits(getattr(fast, field)) == _bits(getattr(readable, field)), (
+                                label, field, q, q_dot, q_d, q_dot_d, limit, fast, readable)
+                        compared += 1
+    assert compared > 50_000  # many samples: 4 gain sets × 7 samplers × 3-4 limits × ~1170 states
+    # the overflow edges were reached: an unsaturated torque of ±inf, and saturation
+    big = control_torque(np.full(n, 1e160), np.zeros(n), np.zeros(n), np.zeros(n), _gain_sets(n)[0])
+    assert np.all(np.isinf(big.tau))

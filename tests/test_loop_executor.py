@@ -185,11 +185,11 @@ def _fxtsmc(env, *args: str) -> subprocess.CompletedProcess:
 def test_nodes_spun_by_rclpys_single_threaded_executor_give_the_same_numbers(ros_env):
     """FXTSMC_EXECUTOR=single: a lockstep bring-up whose nodes spin rclpy's SingleThreadedExecutor
     gives `simulate`'s metrics bit for bit, as the default LoopExecutor does (test_bringup)."""
-    # The variable reaches every node: one it does not know stops them, naming it.
-    refused = _fxtsmc(dict(ros_env, FXTSMC_EXECUTOR="no_such_executor"), "bringup", "--no-record")
+    # The variable reaches every node: one it does not know stops them, naming it; rclpy's
+    # EventsExecutor (which lost loop messages, docs/performance.md) is no longer a choice.
+    refused = _fxtsmc(dict(ros_env, FXTSMC_EXECUTOR="events"), "bringup", "--no-record")
     assert refused.returncode == 3, refused.stderr[-3000:]
-    assert "FXTSMC_EXECUTOR: expected one of ['events', 'loop', 'single'], got 'no_such_executor'" \
-        in refused.stderr
+    assert "FXTSMC_EXECUTOR: expected one of ['loop', 'single'], got 'events'" in refused.stderr
 
     run = _fxtsmc(dict(ros_env, FXTSMC_EXECUTOR="single"), "bringup", "--no-record")
     assert run.returncode == 0, run.stderr[-3000:]

@@ -9,9 +9,9 @@ from rcl_interfaces.msg import ParameterType
 
 from fxtsmc_controller.gains import PAPER_GAINS, Gains
 from fxtsmc_controller.parameters import (
-    GAIN_NAMES, PARAMETERS, SPECS, descriptor, gains_from_parameters, joints_from_parameter,
-    torque_limit_from_parameter,
+    GAIN_NAMES, PARAMETERS, SPECS, gains_from_parameters, joints_from_parameter, torque_limit_from_parameter,
 )
+from fxtsmc_msgs_py.parameter_table import descriptor
 
 
 def test_the_table_declares_every_gain_once_with_the_paper_defaults():

@@ -1,5 +1,6 @@
 """The bring-up's process group: no orphans, even when the supervisor is killed."""
 
+import ast
 import os
 import select
 import signal
@@ -7,6 +8,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 from fxtsmc_tools.processes import ProcessGroup
 
@@ -85,3 +87,18 @@ def test_children_die_with_a_killed_supervisor(tmp_path):
         assert _wait_until(lambda: not any(_alive(p) for p in pids))
     finally:
         process.kill()
+
+
+def test_two_test_processes_never_draw_the_same_ros_domain(tmp_path):
+    """conftest.fresh_domain_id claims each domain with a file lock: a second process (another
+    test run on this machine) never gets one this one holds, even from the same base."""
+    from conftest import fresh_domain_id
+
+    mine = {fresh_domain_id() for _ in range(5)}
+    script = ("import sys; sys.path.insert(0, %r); from conftest import fresh_domain_id; "
+              "print(sorted({fresh_domain_id() for _ in range(5)}))" % str(Path(__file__).parent))
+    env = dict(os.environ, FXTSMC_TEST_DOMAIN_BASE=os.environ.get("FXTSMC_TEST_DOMAIN_BASE", str(os.getpid())))
+    other = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    assert other.returncode == 0, other.stderr
+    theirs = set(ast.literal_eval(other.stdout.strip()))
+    assert len(mine) == len(theirs) == 5 and not mine & theirs, (mine, theirs)

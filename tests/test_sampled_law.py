@@ -122,3 +122,26 @@ def test_implicit_removes_the_chattering_in_the_closed_loop():
         assert np.all(np.abs(tape.e[late]) < 1e-3) and np.all(np.isfinite(tape.tau))
         variation[variant] = np.abs(np.diff(tape.tau[late], axis=0)).sum(axis=0)
     assert np.all(variation["implicit"] * 1000 < variation["explicit"]), variation
+
+
+def test_law_for_robot_finds_the_exact_model_or_says_which_robot_lacks_it():
+    """laws.law_for_robot, used by the controller node, `fxtsmc simulate`/`compare` and the
+    in-process loop: every law of the registry on arm3 (by its RobotSpec or its joints), the
+    paper's law anywhere, and a clear refusal of a comparison law on a robot with no model."""
+    from fxtsmc_controller.laws import law_for_robot
+    from fxtsmc_robots.robots import ROBOTS
+
+    arm3, iiwa7 = ROBOTS["arm3"], ROBOTS["iiwa7"]
+    q, q_dot, ref = np.array([0.1, -0.2, 0.3]), np.array([0.5, 0.0, -0.25]), (ZERO, ZERO, ZERO)
+    for name in LAW_NAMES:
+        by_spec, by_joints = law_for_robot(arm3, name), law_for_robot(arm3.joint_names, name)
+        assert np.array_equal(by_spec(q, q_dot, ref).tau, by_joints(q, q_dot, ref).tau)
+    assert np.array_equal(law_for_robot(arm3)(q, q_dot, ref).tau, control_torque(q, q_dot, ZERO, ZERO, Gains(), LIMIT).tau)
+    assert law_for_robot(iiwa7)(np.zeros(7), np.zeros(7), (np.zeros(7),) * 3).tau.shape == (7,)
+    for name in LAW_NAMES[1:]:
+        with pytest.raises(ValueError, match=f"law: {name} needs the robot's exact model .* robot iiwa7 has none"):
+            law_for_robot(iiwa7, name)
+    with pytest.raises(ValueError, match=r"no robot with joints \['a', 'b'\]"):
+        law_for_robot(("a", "b"))
+    two = law_for_robot(("a", "b"), gains=Gains.uniform(2), torque_limit=[1.0, 1.0])
+    assert two(np.ones(2), np.zeros(2), (np.zeros(2),) * 3).tau.tolist() == [-1.0, -1.0]

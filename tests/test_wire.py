@@ -19,6 +19,9 @@ from fxtsmc_robots.arm3 import ARM3_JOINT_NAMES
 # 0, a nanosecond, the last of a second, 10 s, a day: seconds and nanoseconds of every width
 STAMPS_NS = (0, 1, 999_999_999, 10_000_000_000, 86_400_123_456_789)
 JOINT_SETS = (ARM3_JOINT_NAMES, IIWA7_JOINT_NAMES)
+# law and switching names of every length class, as the controller may switch between them live
+NAME_PAIRS = (("fxtsmc", "explicit"), ("ntsm", "implicit"), ("boundary_layer_smc", "boundary_layer"),
+              ("computed_torque", "explicit"))
 
 
 def rclpy_bytes_with_zero_padding(msg) -> bytes:
@@ -51,14 +54,16 @@ def test_encoders_give_rclpys_bytes(joints):
         assert_same_message(wire.command_bytes(a), fx.command_msg(a))
         assert_same_message(wire.perturbation_bytes(a, t_ns), fx.perturbation_msg(a, t_ns))
         assert_same_message(wire.clock_bytes(t_ns), fx.clock_msg(t_ns))
-        diagnostics = dict(
-            t=t_ns / 1e9, e=a, e_dot=b, s=c, tau=a, k=math.inf, theorem_ok=1.0, law=2.0, switching=0.0,
-            commands=t_ns % 977, bad_joint_states=1, bad_references=0, gain_updates=3)
-        raw = wire.diagnostics_bytes(**diagnostics)
-        message = deserialize_message(raw, Float64MultiArray)
-        assert message.layout == fx.diagnostics_msg(**diagnostics).layout
-        assert message.data.tobytes() == fx.diagnostics_msg(**diagnostics).data.tobytes()  # inf, bit for bit
-        assert raw == rclpy_bytes_with_zero_padding(fx.diagnostics_msg(**diagnostics))
+        for law, switching in NAME_PAIRS:  # one template per pair: the names are in the labels
+            diagnostics = dict(
+                t=t_ns / 1e9, e=a, e_dot=b, s=c, tau=a, k=math.inf, theorem_ok=1.0, law=law, switching=switching,
+                commands=t_ns % 977, bad_joint_states=1, bad_references=0, gain_updates=3)
+            raw = wire.diagnostics_bytes(**diagnostics)
+            message = deserialize_message(raw, Float64MultiArray)
+            assert message.layout == fx.diagnostics_msg(**diagnostics).layout
+            assert message.layout.dim[7].label == f"law={law}" and message.layout.dim[8].label == f"switching={switching}"
+            assert message.data.tobytes() == fx.diagnostics_msg(**diagnostics).data.tobytes()  # inf, bit for bit
+            assert raw == rclpy_bytes_with_zero_padding(fx.diagnostics_msg(**diagnostics))
 
 
 def test_cdr_padding_is_where_rclpy_leaves_bytes_unset():
@@ -90,13 +95,31 @@ def test_decoders_give_interfaces_values_from_either_serializer(joints):
         tau, answers_ns = wire.command_from_bytes(serialize_message(fx.command_msg(a, answers_ns=t_ns)), n)
         assert np.array_equal(tau, a) and answers_ns == t_ns
         assert wire.clock_ns(serialize_message(fx.clock_msg(t_ns))) == t_ns
-        layout = wire.diagnostics_layout(n)
-        diagnostics = fx.diagnostics_msg(t=t_ns / 1e9, e=a, e_dot=b, s=c, tau=a, k=math.nan, theorem_ok=0.0, law=0.0,
-                                         switching=1.0, commands=5, bad_joint_states=0, bad_references=0,
-                                         gain_updates=0)
-        got, expected = wire.decode_blocks_bytes(serialize_message(diagnostics), layout), fx.decode_blocks(diagnostics)
-        assert list(got) == list(expected)
-        assert all(got[k].tobytes() == expected[k].tobytes() for k in got)  # NaN too
+        for law, switching in NAME_PAIRS:
+            layout = wire.diagnostics_layout(n, law, switching)
+            diagnostics = fx.diagnostics_msg(t=t_ns / 1e9, e=a, e_dot=b, s=c, tau=a, k=math.nan, theorem_ok=0.0,
+                                             law=law, switching=switching, commands=5, bad_joint_states=0,
+                                             bad_references=0, gain_updates=0)
+            raw = serialize_message(diagnostics)
+            assert wire._BLOCKS[(layout,)].decode(raw) is not None  # the template's shape
+            got, expected = wire.decode_blocks_bytes(raw, layout), fx.decode_blocks(diagnostics)
+            assert list(got) == list(expected) and got["law"] == law and got["switching"] == switching
+            assert all(got[k] == expected[k] if type(got[k]) is str else got[k].tobytes() == expected[k].tobytes()
+                       for k in got)  # NaN too
+
+
+def test_a_stream_decoder_follows_a_change_of_law():
+    """The bring-up's monitor decodes the diagnostics with the layout of the last message: a
+    law set at run time changes the labels, costs one general decode, then the fast path again."""
+    decode = wire.BlocksDecoder(wire.diagnostics_layout(3, "fxtsmc", "explicit"))
+    for step, (law, switching) in enumerate([NAME_PAIRS[0], NAME_PAIRS[0], NAME_PAIRS[1], NAME_PAIRS[1]]):
+        raw = wire.diagnostics_bytes(t=step * 1e-3, e=[1.0] * 3, e_dot=[2.0] * 3, s=[3.0] * 3, tau=[4.0] * 3, k=5.0,
+                                     theorem_ok=1.0, law=law, switching=switching, commands=step,
+                                     bad_joint_states=0, bad_references=0, gain_updates=0)
+        blocks = decode(raw)
+        assert fx.diagnostics_names(blocks) == {"law": law, "switching": switching}
+        assert blocks["commands"].tolist() == [float(step)]
+        assert decode.expected == wire.diagnostics_layout(3, law, switching)
 
 
 def test_other_shapes_are_decoded_the_general_way():
@@ -110,7 +133,7 @@ def test_other_shapes_are_decoded_the_general_way():
     assert tau.tolist() == [1.0, 2.0, 3.0] and answers_ns is None
     other = fx.blocks_msg({"t": 1.0, "x": [2.0, 3.0]})
     assert {k: v.tolist() for k, v in wire.decode_blocks_bytes(serialize_message(other),
-                                                                wire.diagnostics_layout(3)).items()} == \
+                                                                wire.diagnostics_layout(3, "fxtsmc", "explicit")).items()} == \
         {"t": [1.0], "x": [2.0, 3.0]}
     clock = Clock()
     clock.clock.sec, clock.clock.nanosec = 2, 5
@@ -138,7 +161,7 @@ def test_bad_joint_states_are_refused_as_interface_refuses_them(field, value, ma
 def test_bad_commands_and_stamps_are_refused():
     with pytest.raises(ValueError, match="command: every entry must be finite"):
         wire.command_bytes([1.0, math.nan, 0.0])
-    with pytest.raises(ValueError, match="command: expected shape a flat list"):
+    with pytest.raises(ValueError, match="command: must be a flat list"):
         wire.command_bytes(3.0)
     with pytest.raises(ValueError, match="command: every entry must be finite"):
         wire.command_from_bytes(serialize_message(Float64MultiArray(data=[1.0, math.nan, 0.0])), 3)

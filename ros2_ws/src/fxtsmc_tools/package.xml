@@ -3,7 +3,7 @@
 <package format="3">
   <name>fxtsmc_tools</name>
   <version>0.1.0</version>
-  <description>fxtsmc command line: simulate, bring-up, report, benchmarks, and ros2-compatible verbs for wheel-only installs.</description>
+  <description>fxtsmc command line: simulate, bring-up, report, and ros2-compatible verbs for wheel-only installs.</description>
   <maintainer email="fxtsmc@example.org">fxtsmc developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>fxtsmc_controller</exec_depend>

@@ -13,7 +13,7 @@ setup(
     zip_safe=False,
     maintainer="fxtsmc developers",
     maintainer_email="fxtsmc@example.org",
-    description="fxtsmc command line: simulate, bring-up, report, benchmarks, and ros2-compatible verbs for wheel-only installs.",
+    description="fxtsmc command line: simulate, bring-up, report, and ros2-compatible verbs for wheel-only installs.",
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "fxtsmc = fxtsmc_tools.cli:main",

@@ -35,19 +35,18 @@ from typing import Callable
 import numpy as np
 
 from fxtsmc_controller.law import LawTerms, joint_vectors
+from fxtsmc_msgs_py.vectors import joint_vector
 
 
-def _vector(name: str, value, n: int | None, *, positive: bool) -> np.ndarray:
-    """A finite (or, for the torque limit, +inf) read-only float vector of n entries."""
-    array = np.array(value, dtype=float).reshape(-1)
-    if n is not None and array.size == 1:
-        array = np.full(n, array[0])
-    if (n is not None and array.size != n) or array.size == 0:
-        raise ValueError(f"{name}: expected {n or 'at least one'} values, got {np.shape(value)}")
-    if np.any(np.isnan(array)) or np.any(array <= 0.0 if positive else array < 0.0):
-        raise ValueError(f"{name}: every entry must be {'> 0' if positive else '>= 0'}, got {array.tolist()}")
-    array.setflags(write=False)
-    return array
+def _torque_limit(value) -> np.ndarray:
+    """The torque limit: at least one entry, each > 0 N·m (+inf: no limit), read-only."""
+    return joint_vector("torque_limit", value, finite=False, above=0.0, nonempty=True, read_only=True)
+
+
+def _gain(name: str, value, n: int, *, positive: bool = False) -> np.ndarray:
+    """A gain: n finite entries >= 0 (> 0 when `positive`), a scalar for all joints, read-only."""
+    return joint_vector(name, value, n, broadcast=True, read_only=True,
+                        above=0.0 if positive else None, at_least=None if positive else 0.0)
 
 
 def _validated_state(q, q_dot, ref, n: int):
@@ -100,10 +99,10 @@ class ComputedTorquePD:
     k_d: np.ndarray = (200.0,)  # K_D, 1/s
 
     def __post_init__(self) -> None:
-        limit = _vector("torque_limit", self.torque_limit, None, positive=True)
+        limit = _torque_limit(self.torque_limit)
         object.__setattr__(self, "torque_limit", limit)
         for name in ("k_p", "k_d"):
-            object.__setattr__(self, name, _vector(name, getattr(self, name), limit.size, positive=False))
+            object.__setattr__(self, name, _gain(name, getattr(self, name), limit.size))
 
     def __call__(self, q, q_dot, ref) -> LawTerms:
         q, q_dot, q_d, q_dot_d, q_ddot_d = _validated_state(q, q_dot, ref, self.torque_limit.size)
@@ -144,13 +143,11 @@ class BoundaryLayerSMC:
     boundary_layer: np.ndarray = (0.02,)  # Φ, rad/s, > 0
 
     def __post_init__(self) -> None:
-        limit = _vector("torque_limit", self.torque_limit, None, positive=True)
+        limit = _torque_limit(self.torque_limit)
         object.__setattr__(self, "torque_limit", limit)
         for name in ("lambda_diag", "k_d", "k_switch", "boundary_layer"):
-            value = _vector(name, getattr(self, name), limit.size, positive=name == "boundary_layer")
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"{name}: every entry must be finite, got {value.tolist()}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, _gain(name, getattr(self, name), limit.size,
+                                                 positive=name == "boundary_layer"))
 
     def __call__(self, q, q_dot, ref) -> LawTerms:
         q, q_dot, q_d, q_dot_d, q_ddot_d = _validated_state(q, q_dot, ref, self.torque_limit.size)
@@ -209,7 +206,7 @@ class NonsingularTerminalSMC:
     k_switch: np.ndarray = (30.0,)  # K, rad/s²
 
     def __post_init__(self) -> None:
-        limit = _vector("torque_limit", self.torque_limit, None, positive=True)
+        limit = _torque_limit(self.torque_limit)
         object.__setattr__(self, "torque_limit", limit)
         for name in ("p", "q"):
             value = getattr(self, name)
@@ -219,10 +216,7 @@ class NonsingularTerminalSMC:
             raise ValueError(f"p/q must lie in (1, 2) (Feng et al. 2002), got {self.p}/{self.q}")
         if not (np.isfinite(self.beta) and self.beta > 0):
             raise ValueError(f"beta: must be a finite number > 0, got {self.beta!r}")
-        k = _vector("k_switch", self.k_switch, limit.size, positive=False)
-        if not np.all(np.isfinite(k)):
-            raise ValueError(f"k_switch: every entry must be finite, got {k.tolist()}")
-        object.__setattr__(self, "k_switch", k)
+        object.__setattr__(self, "k_switch", _gain("k_switch", self.k_switch, limit.size))
 
     def sliding_surface(self, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
         """s = e + β⁻¹ ė^{p/q}, shape (n,), rad."""

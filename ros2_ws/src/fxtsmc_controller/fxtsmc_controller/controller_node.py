@@ -20,52 +20,54 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_controller.gains import Gains, theorem_violations
-from fxtsmc_controller.laws import LAW_NAMES, make_law
+from fxtsmc_controller.laws import law_for_robot
 from fxtsmc_controller.parameters import (
-    ARM3_JOINTS, LAW_PARAMETERS, PARAMETERS, SPECS, descriptor, gains_from_parameters, joints_from_parameter,
+    LAW_PARAMETERS, PARAMETERS, SPECS, gains_from_parameters, joints_from_parameter,
     law_from_parameters, torque_limit_from_parameter,
 )
-from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS, Switching
+from fxtsmc_controller.sampled_law import Switching
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
-from fxtsmc_robots.robots import ROBOTS
+from fxtsmc_msgs_py.parameter_table import ParameterError, declare_table, integers_as_floats
 
 REFERENCE_BUFFER = fx.REFERENCE_DEPTH  # references kept while their joint state is on its way
 WARN_PERIOD_S = 2.0
 
 
 class ControllerNode(Node):
+    NODE_NAME = "fxtsmc_controller"
+
     def __init__(self) -> None:
         # The plant is the clock of this graph (DESIGN §3).
-        super().__init__("fxtsmc_controller", parameter_overrides=[Parameter("use_sim_time", value=True)])
+        super().__init__(self.NODE_NAME, parameter_overrides=[Parameter("use_sim_time", value=True)])
         # parameters, from the one table
-        for spec in PARAMETERS:
-            default = list(spec.default) if spec.type.endswith("_array") else spec.default
-            self.declare_parameter(spec.name, default, descriptor(spec))
-        values = {spec.name: self.get_parameter(spec.name).value for spec in PARAMETERS}
+        values = declare_table(self, PARAMETERS)
         # One entry of every gain per joint: the joint count comes from `joints` (read-only).
-        gains = gains_from_parameters(Gains.uniform(max(len(values["joints"]), 1)), values)
+        n_joints = len(values["joints"]) if isinstance(values["joints"], (list, tuple)) else 1
+        gains = gains_from_parameters(Gains.uniform(max(n_joints, 1)), values)
         if isinstance(gains, str):
-            raise ValueError(gains)
+            raise ParameterError(gains)
         joints = joints_from_parameter(values["joints"], gains.n_joints)
         limit = torque_limit_from_parameter(values["torque_limit"], gains.n_joints)
         law = law_from_parameters((values["law"], Switching()), {n: values[n] for n in LAW_PARAMETERS},
                                   gains.n_joints)
         for result in (joints, limit, law):
             if isinstance(result, str):
-                raise ValueError(result)
+                raise ParameterError(result)
         self._joints, self._gains, self._torque_limit = joints, gains, limit
-        self._model = self._exact_model(joints)
         self._law_choice = law  # (name, Switching)
-        self._law = self._build_law(gains, limit, law)
+        try:
+            self._law = self._build_law(gains, limit, law)
+        except ValueError as error:  # a comparison law on a robot without a model
+            raise ParameterError(str(error)) from None
         self._theorem_ok = self._check_theorem(gains)
         # (gains, torque_limit, theorem_ok, law choice, law) validated, applied at the next step
         self._next = None
         self._counters = dict(commands=0, bad_joint_states=0, bad_references=0, gain_updates=0)
         self._pending_state = None
         self._references = collections.OrderedDict()  # t_ns -> ReferenceMsgSample
-        self.add_pre_set_parameters_callback(self._integers_as_floats)
+        self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # publishers
         self._command_pub = self.create_publisher(
@@ -76,18 +78,11 @@ class ControllerNode(Node):
         self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS, raw=True)
         self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS, raw=True)
 
-    @staticmethod
-    def _exact_model(joints):
-        """The comparison laws' exact model: that of the robot with these joints, if it has one
-        (only arm3 has: fxtsmc_robots.robots)."""
-        for robot in ROBOTS.values():
-            if robot.joint_names == joints and robot.analytic_model is not None:
-                return robot.analytic_model()
-        return None
-
     def _build_law(self, gains, limit, law_choice):
+        """The law for this node's joints (laws.law_for_robot: the exact model of a comparison
+        law is the robot's with these joints, if it has one); ValueError saying why not."""
         name, switching = law_choice
-        return make_law(name, gains=gains, torque_limit=limit, switching=switching, model=self._model)
+        return law_for_robot(self._joints, name, gains=gains, torque_limit=limit, switching=switching)
 
     def _check_theorem(self, gains: Gains) -> bool:
         """True when the gains meet Theorem 1's conditions; warns (throttled) otherwise."""
@@ -96,17 +91,6 @@ class ControllerNode(Node):
             self.get_logger().warning("gains accepted, but outside Theorem 1: " + "; ".join(violations),
                                       throttle_duration_sec=WARN_PERIOD_S)
         return not violations
-
-    def _integers_as_floats(self, parameters: list[Parameter]) -> list[Parameter]:
-        """An integer list set on a float gain ("[250, 100, 35]") is stored as floats."""
-        return [
-            Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
-            if p.name in SPECS and SPECS[p.name].type == "double_array"
-            and p.type_ == Parameter.Type.INTEGER_ARRAY else
-            Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            if p.name in SPECS and SPECS[p.name].type == "double" and p.type_ == Parameter.Type.INTEGER else p
-            for p in parameters
-        ]
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Validate, then apply (at the next control step); reject with the reason."""
@@ -178,8 +162,8 @@ class ControllerNode(Node):
         self._counters["commands"] += 1
         self._diagnostics_pub.publish(wire.diagnostics_bytes(
             t=state.t_ns / 1e9, e=terms.e, e_dot=terms.e_dot, s=terms.s, tau=terms.tau, k=terms.k,
-            theorem_ok=float(self._theorem_ok), law=float(LAW_NAMES.index(self._law_choice[0])),
-            switching=float(SWITCHING_VARIANTS.index(self._law_choice[1].variant)), **self._counters,
+            theorem_ok=float(self._theorem_ok), law=self._law_choice[0], switching=self._law_choice[1].variant,
+            **self._counters,
         ))
 
 

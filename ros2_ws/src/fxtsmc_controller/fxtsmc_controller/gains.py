@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from fxtsmc_msgs_py.vectors import joint_vector
+
 TANH_1 = math.tanh(1.0)
 
 # Paper, section 4: Λ = 100 I, K_e = 150 I, λ_e = 3, λ_s = 2, K_s = diag(200, 100, 35),
@@ -116,21 +118,12 @@ class Gains:
 
 
 def _as_gain_vector(name: str, value) -> np.ndarray:
-    """Validate one gain: a finite, non-negative 1-D vector of real numbers."""
-    if isinstance(value, (str, bytes)) or np.iscomplexobj(value):
-        raise GainError(f"{name}: must be a list of real numbers, got {value!r}")
+    """Validate one gain: a finite, non-negative 1-D vector of real numbers (read-only copy);
+    GainError with joint_vector's message otherwise."""
     try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise GainError(f"{name}: must be a list of real numbers, got {value!r}") from None
-    if array.ndim != 1:
-        raise GainError(f"{name}: must be a flat list (one value per entry), got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise GainError(f"{name}: every entry must be finite, got {array.tolist()}")
-    if np.any(array < 0.0):
-        raise GainError(f"{name}: every entry must be >= 0, got {array.tolist()}")
-    array.setflags(write=False)
-    return array
+        return joint_vector(name, value, at_least=0.0, read_only=True)
+    except ValueError as error:
+        raise GainError(str(error)) from None
 
 
 def theorem_violations(gains: Gains) -> tuple[str, ...]:

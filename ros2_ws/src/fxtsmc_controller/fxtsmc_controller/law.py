@@ -11,11 +11,12 @@ x ≠ 0 and replaced by their limits at x = 0, so no log(0), 0·inf or NaN is fo
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
 from fxtsmc_controller.gains import TANH_1, Gains
+from fxtsmc_msgs_py.vectors import joint_vector
 
 
 class LawTerms(NamedTuple):
@@ -79,37 +80,85 @@ def time_varying_gain(e_norm: float, e_dot_norm: float, k_poly: np.ndarray) -> f
         return k
     with np.errstate(over="ignore", invalid="ignore"):
         # NaN only from 0·inf after an overflow: sum the monomials with 0·anything = 0.
-        monomials = np.array([1.0, x, x * x, y, y * x, y * x**2, y * x**3, y * x**4])
+        monomials = np.array([1.0, x, x * x, y, y * x, y * (x * x), y * (x * x * x), y * (x * x * x * x)])  # no ** (it raises on overflow)
         zero = (k_poly == 0.0) | (monomials == 0.0) | np.isnan(monomials)
         return float(np.sum(np.where(zero, 0.0, k_poly * monomials)))
 
 
-def torque_from_surface(s: np.ndarray, k: float, gains: Gains) -> np.ndarray:
-    """τ = −‖s‖² K_v s − (k(t) I + K_s) τ_s, eq. (8), shape (n,), N·m.
+def switching_magnitude(s: np.ndarray, k: float, gains: Gains) -> np.ndarray:
+    """G_i = (k(t) + K_s,i)|s_i|^{λ_s,i tanh(s_i²)}, shape (n,), N·m: the switching term of (8)
+    is −G_i ζ_i with ζ_i = sign(s_i) as printed (so that G ζ = (k I + K_s) τ_s, τ_s of (9)).
+    G_i → k + K_s,i as s_i → 0; 0 where a factor is 0, even if the other overflowed."""
+    a = np.abs(s)
+    with np.errstate(over="ignore", invalid="ignore"):
+        gain = k + gains.k_s
+        power = _abs_power(a, gains.lambda_s * np.tanh(a * a))
+        return np.where((gain == 0.0) | (power == 0.0), 0.0, gain * power)
+
+
+# A switching sampler: (s, τ_c, G) -> ζ, the sampled sign(s) of (8), each (n,) (sampled_law).
+SignSampler = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def torque_from_surface(s: np.ndarray, k: float, gains: Gains, torque_limit: np.ndarray | None = None,
+                        sampler: SignSampler | None = None, smooth_saturated: bool = False) -> np.ndarray:
+    """τ = −‖s‖² K_v s − (k(t) I + K_s) τ_s, eq. (8), shape (n,), N·m — the one place it is
+    written (control_torque's fast path repeats these operations, tested bit for bit).
+
+    As τ = τ_c − G ζ: τ_c = −‖s‖² K_v s the smooth part, G = switching_magnitude, and
+    ζ = sampler(s, τ_c, G), the switching sampler (None: sign(s), the law as printed; the
+    sampled-data variants and the held modes of a zero-crossing solver pass their own).
+    `smooth_saturated`: τ_c is first saturated to `torque_limit` (what the actuator can apply;
+    the sampled variants predict with it). With `torque_limit` ((n,), N·m) the result is
+    saturated to [−limit, +limit].
 
     Where a factor is zero its product is zero, even if the other factor overflowed to inf,
-    so the result is never NaN (it may be ±inf for astronomically large s and no limit).
+    so the result is never NaN for a finite s (it may be ±inf for astronomically large s and
+    no limit).
     """
-    with np.errstate(over="ignore", invalid="ignore"):
-        cubic = np.where((s == 0.0) | (gains.k_v == 0.0), 0.0, float(s @ s) * gains.k_v * s)
-        tau_s = switching_term(s, gains.lambda_s)
-        switching_gain = k + gains.k_s
-        switching = np.where((tau_s == 0.0) | (switching_gain == 0.0), 0.0, switching_gain * tau_s)
-    return -cubic - switching
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        tau_c = -np.where((s == 0.0) | (gains.k_v == 0.0), 0.0, float(s @ s) * gains.k_v * s)
+        if smooth_saturated:
+            tau_c = np.clip(tau_c, -torque_limit, torque_limit)
+        magnitude = switching_magnitude(s, k, gains)
+        zeta = np.sign(s) if sampler is None else sampler(s, tau_c, magnitude)
+        tau = tau_c - np.where((zeta == 0.0) | (magnitude == 0.0), 0.0, magnitude * zeta)
+    return tau if torque_limit is None else np.clip(tau, -torque_limit, torque_limit)
 
 
 def joint_vectors(n: int, **vectors) -> list[np.ndarray]:
     """Each keyword as a float array of shape (n,), in order; ValueError naming the first one
-    with the wrong shape or a non-finite entry."""
-    arrays = []
-    for name, value in vectors.items():
-        array = np.asarray(value, dtype=float)
-        if array.shape != (n,):
-            raise ValueError(f"{name}: expected shape ({n},) for {n} joints, got {array.shape}")
-        if not np.all(np.isfinite(array)):
-            raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
-        arrays.append(array)
-    return arrays
+    with the wrong shape or a non-finite entry (fxtsmc_msgs_py.vectors.joint_vector)."""
+    return [joint_vector(name, value, n) for name, value in vectors.items()]
+
+
+def readable_control_torque(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit=None,
+                            sampler: SignSampler | None = None, smooth_saturated: bool = False) -> LawTerms:
+    """control_torque composed of the readable functions above (the reference its fast path
+    is tested against, bit for bit); same arguments, checks and LawTerms."""
+    q, q_dot, q_d, q_dot_d = joint_vectors(gains.n_joints, q=q, q_dot=q_dot, q_d=q_d, q_dot_d=q_dot_d)
+    limit = _checked_limit(torque_limit, gains.n_joints)
+    if smooth_saturated and limit is None:
+        raise ValueError("torque_limit: smooth_saturated needs a torque limit")
+    limit = None if limit is None else np.array(limit)
+    with np.errstate(over="ignore", invalid="ignore"):
+        e, e_dot = q - q_d, q_dot - q_dot_d
+        s = sliding_surface(e, e_dot, gains)
+        k = time_varying_gain(float(np.sqrt(e @ e)), float(np.sqrt(e_dot @ e_dot)), gains.k_poly)
+    tau = torque_from_surface(s, k, gains, limit, sampler, smooth_saturated)
+    return LawTerms(tau=tau, e=e, e_dot=e_dot, s=s, k=k)
+
+
+def _checked_limit(torque_limit, n: int) -> list | None:
+    """The torque limit as n Python floats > 0 N·m (None: no limit); ValueError otherwise."""
+    if torque_limit is None:
+        return None
+    if type(torque_limit) is not np.ndarray or torque_limit.dtype != np.float64:
+        torque_limit = np.asarray(torque_limit, dtype=float)
+    limit = torque_limit.tolist() if torque_limit.shape == (n,) else None
+    if limit is None or not all(x > 0 for x in limit):  # NaN fails "> 0" too
+        raise ValueError(f"torque_limit: expected {n} values > 0 N·m, got {torque_limit.tolist()}")
+    return limit
 
 
 def control_torque(
@@ -119,10 +168,13 @@ def control_torque(
     q_dot_d: np.ndarray,
     gains: Gains,
     torque_limit: np.ndarray | None = None,
+    sampler: SignSampler | None = None,
+    smooth_saturated: bool = False,
 ) -> LawTerms:
     """The control law (8) for one sample: joint positions q (rad) and velocities q̇ (rad/s),
     references q_d, q̇_d, all shape (n,). With `torque_limit` (shape (n,), N·m, > 0) the
-    torque is saturated symmetrically to [−limit, +limit].
+    torque is saturated symmetrically to [−limit, +limit]. `sampler` and `smooth_saturated`:
+    the switching sampler of torque_from_surface (None: sign(s), as printed).
 
     Raises ValueError when an input has the wrong shape or is not finite.
 
@@ -133,10 +185,10 @@ def control_torque(
     needed: tanh, log, exp (SIMD, not libm's) and the three dot products (BLAS).
     """
     try:  # most samples: no numpy call can overflow, so no errstate (a context costs µs)
-        return _law(q, q_dot, q_d, q_dot_d, gains, torque_limit, guarded=True)
+        return _law(q, q_dot, q_d, q_dot_d, gains, torque_limit, sampler, smooth_saturated, guarded=True)
     except _MayOverflow:
         with np.errstate(over="ignore", invalid="ignore"):  # as in the functions above
-            return _law(q, q_dot, q_d, q_dot_d, gains, torque_limit, guarded=False)
+            return _law(q, q_dot, q_d, q_dot_d, gains, torque_limit, sampler, smooth_saturated, guarded=False)
 
 
 class _MayOverflow(Exception):
@@ -147,7 +199,8 @@ _DOT_SAFE = 1e150  # |x_i| below this: Σ x_i² cannot overflow (n < 10^8)
 _EXP_SAFE = 709.0  # exp(x) is finite for x below this
 
 
-def _law(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit, *, guarded: bool) -> LawTerms:
+def _law(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit, sampler, smooth_saturated: bool, *,
+         guarded: bool) -> LawTerms:
     n = gains.n_joints
     if not all(type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,)
                for x in (q, q_dot, q_d, q_dot_d)):  # the general check and conversion
@@ -156,13 +209,9 @@ def _law(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit, *, guarded: bool) -
     total = sum(ql) + sum(qdl) + sum(rl) + sum(rdl)
     if total - total != 0.0:  # an inf or NaN somewhere, or only an overflowing sum: check exactly
         joint_vectors(n, q=q, q_dot=q_dot, q_d=q_d, q_dot_d=q_dot_d)
-    limit = None
-    if torque_limit is not None:
-        if type(torque_limit) is not np.ndarray or torque_limit.dtype != np.float64:
-            torque_limit = np.asarray(torque_limit, dtype=float)
-        limit = torque_limit.tolist() if torque_limit.shape == (n,) else None
-        if limit is None or not all(x > 0 for x in limit):  # NaN fails "> 0" too
-            raise ValueError(f"torque_limit: expected {n} values > 0 N·m, got {torque_limit.tolist()}")
+    limit = _checked_limit(torque_limit, n)
+    if smooth_saturated and limit is None:
+        raise ValueError("torque_limit: smooth_saturated needs a torque limit")
     el = [ql[i] - rl[i] for i in range(n)]  # e (2), ė: Python floats never warn
     edl = [qdl[i] - rdl[i] for i in range(n)]
     a = [abs(x) for x in el]
@@ -188,8 +237,9 @@ def _law(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit, *, guarded: bool) -
         raise _MayOverflow
     s_array = np.array(s)
     k = time_varying_gain(float(np.sqrt(e @ e)), float(np.sqrt(e_dot @ e_dot)), k_poly)
-    # τ (8) = −‖s‖² K_v s − (k I + K_s) τ_s, τ_s (9) = sign(s)|s|^{λ_s tanh(s²)}; a zero factor
-    # gives a zero product even against an overflowed inf.
+    # τ (8) = τ_c − G ζ as in torque_from_surface: τ_c = −‖s‖² K_v s (saturated first when
+    # smooth_saturated), G = (k + K_s)|s|^{λ_s tanh(s²)}, ζ = sign(s) or the sampler's; a zero
+    # factor gives a zero product even against an overflowed inf.
     s_norm2 = float(s_array @ s_array)
     tanh_s = np.tanh([x * x for x in a_s]).tolist()
     log_s = np.log([x if x > 0.0 else 1.0 for x in a_s]).tolist()
@@ -197,17 +247,36 @@ def _law(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit, *, guarded: bool) -
     if guarded and not all(x < _EXP_SAFE for x in exponent_log_s):
         raise _MayOverflow
     power_s = np.exp(exponent_log_s).tolist()
-    tau = []
-    for i in range(n):
-        cubic = 0.0 if s[i] == 0.0 or k_v[i] == 0.0 else s_norm2 * k_v[i] * s[i]
-        tau_s = _sign(s[i]) * (power_s[i] if a_s[i] > 0.0 else 1.0)
-        gain = k + k_s[i]
-        switching = 0.0 if tau_s == 0.0 or gain == 0.0 else gain * tau_s
-        value = -cubic - switching
-        if limit is not None:  # np.clip: NaN stays NaN
-            value = -limit[i] if value < -limit[i] else (limit[i] if value > limit[i] else value)
-        tau.append(value)
+    tau, tau_c, magnitude = [], [], []
+    for i in range(n):  # one pass for ζ = sign(s); the sampler needs every τ_c and G first
+        smooth = -(0.0 if s[i] == 0.0 or k_v[i] == 0.0 else s_norm2 * k_v[i] * s[i])
+        if smooth_saturated:  # np.clip on floats (the same comparisons)
+            smooth = -limit[i] if smooth < -limit[i] else (limit[i] if smooth > limit[i] else smooth)
+        gain, power = k + k_s[i], (power_s[i] if a_s[i] > 0.0 else 1.0)
+        g = 0.0 if gain == 0.0 or power == 0.0 else gain * power
+        if sampler is None:  # _minus_switching with ζ = sign(s_i), inlined (the per-sample path)
+            zeta = 1.0 if s[i] > 0.0 else (-1.0 if s[i] < 0.0 else (0.0 if s[i] == 0.0 else s[i]))
+            value = smooth - (0.0 if zeta == 0.0 or g == 0.0 else g * zeta)
+            if limit is not None:
+                value = -limit[i] if value < -limit[i] else (limit[i] if value > limit[i] else value)
+            tau.append(value)
+        else:
+            tau_c.append(smooth)
+            magnitude.append(g)
+    if sampler is not None:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            zeta = sampler(s_array, np.array(tau_c), np.array(magnitude)).tolist()
+        tau = [_minus_switching(tau_c[i], magnitude[i], zeta[i], None if limit is None else limit[i])
+               for i in range(n)]
     return LawTerms(tau=np.array(tau), e=e, e_dot=e_dot, s=s_array, k=k)
+
+
+def _minus_switching(tau_c: float, magnitude: float, zeta: float, limit: float | None) -> float:
+    """τ_c − G ζ (0 when a factor is 0), saturated to ±limit as np.clip does (NaN stays NaN)."""
+    value = tau_c - (0.0 if zeta == 0.0 or magnitude == 0.0 else magnitude * zeta)
+    if limit is None:
+        return value
+    return -limit if value < -limit else (limit if value > limit else value)
 
 
 def _sign(x: float) -> float:

@@ -1,6 +1,7 @@
 """The controller node's ROS parameters, declared once (generate_parameter_library style).
 
-PARAMETERS is the single table; `descriptor` builds the rcl ParameterDescriptor of a row;
+PARAMETERS is the single table, of fxtsmc_msgs_py.parameter_table's rows (`ParameterSpec`,
+`descriptor`: the mechanism the plant and trajectory nodes share);
 `gains_from_parameters` and `torque_limit_from_parameter` are the pure checks the node's
 on-set callback runs (tested without ROS). Gains are validated by `Gains` itself (GainError
 names the gain and the rule), so the table does not repeat those rules.
@@ -8,9 +9,9 @@ names the gain and the rule), so the table does not repeat those rules.
 Ranges are stated in each descriptor and enforced by the checks below (rclpy itself
 range-checks only DOUBLE parameters, and without naming the rule). `law_from_parameters`
 checks the law and its sampling (`laws.LAW_NAMES`, `sampled_law.Switching`).
-The numeric parameters use dynamic typing so that a wrong type is refused by our callback with
-a reason naming the gain (rclpy's own type check does not name it), and an integer list
-such as [250, 100, 35] is accepted as floats.
+Every row uses dynamic typing so that a wrong type is refused by our callback with a reason
+naming the parameter (rclpy's own type check does not name it), and an integer list such as
+[250, 100, 35] is accepted as floats.
 """
 
 from __future__ import annotations
@@ -24,23 +25,13 @@ import numpy as np
 from fxtsmc_controller.gains import PAPER_GAINS, GainError, Gains
 from fxtsmc_controller.laws import LAW_NAMES, PAPER_LAW
 from fxtsmc_controller.sampled_law import ARM3_INERTIA_BOUND, DEFAULT_BOUNDARY_WIDTH, SWITCHING_VARIANTS, Switching
+from fxtsmc_msgs_py.parameter_table import ParameterSpec
 from fxtsmc_robots.robots import controller_parameters
 
 # Defaults without a params file: arm3's (fxtsmc_robots: its URDF effort limits, joint names).
 _ARM3 = controller_parameters("arm3")
 ARM3_TORQUE_LIMIT = tuple(_ARM3["torque_limit"])
 ARM3_JOINTS = tuple(_ARM3["joints"])
-
-
-@dataclasses.dataclass(frozen=True)
-class ParameterSpec:
-    name: str
-    type: str  # "double_array", "string_array", "double" or "string"
-    default: tuple | float | str
-    units: str
-    range: tuple[float, float] | None  # every entry within [low, high]
-    description: str
-    read_only: bool = False
 
 
 PARAMETERS = (
@@ -68,9 +59,10 @@ PARAMETERS = (
     ParameterSpec("switching", "string", "explicit", "", None,
                   f"sampling of the switching term of (8): {' | '.join(SWITCHING_VARIANTS)}"),
     ParameterSpec("control_period_s", "double", 1e-3, "s", (0.0, math.inf),
-                  "the control period h the implicit variant solves its step over (1 / control rate)"),
+                  "the control period h the implicit variant solves its step over (1 / control rate)",
+                  exclusive_low=True),
     ParameterSpec("boundary_width", "double", DEFAULT_BOUNDARY_WIDTH, "rad/s", (0.0, math.inf),
-                  "φ of the boundary_layer variant: sign(s) becomes sat(s/φ)"),
+                  "φ of the boundary_layer variant: sign(s) becomes sat(s/φ)", exclusive_low=True),
     ParameterSpec("inertia_bound", "double_array", ARM3_INERTIA_BOUND, "kg·m²", (0.0, math.inf),
                   "m̂ per joint of the implicit variant, a conservative inertia bound: every "
                   "eigenvalue of H(q)⁻¹ diag(m̂) below 2 wherever the arm goes"),
@@ -79,28 +71,6 @@ PARAMETERS = (
 LAW_PARAMETERS = ("law", "switching", "control_period_s", "boundary_width", "inertia_bound")
 SPECS = {spec.name: spec for spec in PARAMETERS}
 GAIN_NAMES = tuple(f.name for f in dataclasses.fields(Gains))
-
-
-def descriptor(spec: ParameterSpec):
-    """The rcl_interfaces ParameterDescriptor of one table row."""
-    from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-
-    numeric = spec.type in ("double_array", "double")
-    constraints = []
-    if spec.range is not None:
-        constraints.append(f"every entry in [{spec.range[0]:g}, {spec.range[1]:g}]")
-    if spec.units:
-        constraints.append(f"units {spec.units}")
-    result = ParameterDescriptor(
-        name=spec.name,
-        type={"double_array": ParameterType.PARAMETER_DOUBLE_ARRAY, "double": ParameterType.PARAMETER_DOUBLE,
-              "string": ParameterType.PARAMETER_STRING}.get(spec.type, ParameterType.PARAMETER_STRING_ARRAY),
-        description=spec.description,
-        additional_constraints="; ".join(constraints),
-        read_only=spec.read_only,
-        dynamic_typing=numeric,
-    )
-    return result
 
 
 def _real_list(name: str, value) -> list[float] | str:
@@ -186,7 +156,7 @@ def law_from_parameters(current: tuple[str, Switching], changes: dict, n_joints:
 
 def joints_from_parameter(value, n_joints: int) -> tuple[str, ...] | str:
     """The joint names, one per gain entry, distinct and non-empty, or an error string."""
-    if isinstance(value, (str, bytes)) or not all(isinstance(v, str) and v for v in value):
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v for v in value):
         return f"joints: must be a list of non-empty names, got {value!r}"
     if len(set(value)) != len(value) or len(value) != n_joints:
         return f"joints: needs {n_joints} distinct names (one per gain entry), got {list(value)}"

@@ -30,9 +30,7 @@ import dataclasses
 import numpy as np
 
 from fxtsmc_controller.gains import Gains
-from fxtsmc_controller.law import (
-    LawTerms, _abs_power, control_torque, joint_vectors, sliding_surface, time_varying_gain,
-)
+from fxtsmc_controller.law import LawTerms, SignSampler, control_torque
 from fxtsmc_robots.robots import controller_parameters
 
 SWITCHING_VARIANTS = ("explicit", "boundary_layer", "implicit")
@@ -68,35 +66,35 @@ class Switching:
         bound.setflags(write=False)
         object.__setattr__(self, "inertia_bound", bound)
 
+    def sampler(self, n_joints: int) -> SignSampler | None:
+        """The switching sampler (s, τ_c, G) -> ζ of law.torque_from_surface for n joints (None
+        for explicit: sign(s)); ValueError when inertia_bound has neither 1 nor n entries."""
+        if self.variant == "explicit":
+            return None
+        if self.variant == "boundary_layer":
+            width = self.boundary_width
+
+            def boundary_layer(s, tau_c, magnitude):  # ζ = sat(s / φ)
+                return np.clip(s / width, -1.0, 1.0)
+            return boundary_layer
+        bound, h = self.inertia_bound, self.period_s
+        if bound.size not in (1, n_joints):
+            raise ValueError(f"inertia_bound: has {bound.size} entries, the law has {n_joints} joints")
+
+        def implicit(s, tau_c, magnitude):  # ζ = sat((m̂ s + h τ_c) / (h G)); sign(s) where G is 0 or inf
+            ratio = (bound * s + h * tau_c) / (h * magnitude)
+            return np.where(np.isfinite(ratio), np.clip(np.nan_to_num(ratio), -1.0, 1.0), np.sign(s))
+        return implicit
+
 
 def sampled_control_torque(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit, switching: Switching) -> LawTerms:
     """The law (8) for one sample with the switching term sampled as `switching` says, the
     torque saturated to `torque_limit` ((n,), > 0). Same inputs, checks and LawTerms as
-    law.control_torque, which it is for the explicit variant."""
+    law.control_torque, which it is for the explicit variant; the others hold the smooth part
+    saturated (τ_c within the limit, as applied) and sample sign(s) with `Switching.sampler`."""
     if switching.variant == "explicit":
         return control_torque(q, q_dot, q_d, q_dot_d, gains, torque_limit)
-    n = gains.n_joints
-    q, q_dot, q_d, q_dot_d, limit = joint_vectors(
-        n, q=q, q_dot=q_dot, q_d=q_d, q_dot_d=q_dot_d, torque_limit=torque_limit)
-    if not np.all(limit > 0):
-        raise ValueError(f"torque_limit: expected {n} values > 0 N·m, got {limit.tolist()}")
-    bound = switching.inertia_bound
-    if bound.size not in (1, n):
-        raise ValueError(f"inertia_bound: has {bound.size} entries, the law has {n} joints")
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        e, e_dot = q - q_d, q_dot - q_dot_d
-        s = sliding_surface(e, e_dot, gains)
-        k = time_varying_gain(float(np.sqrt(e @ e)), float(np.sqrt(e_dot @ e_dot)), gains.k_poly)
-        a = np.abs(s)
-        magnitude = (k + gains.k_s) * _abs_power(a, gains.lambda_s * np.tanh(a * a))  # G
-        tau_c = np.where(s == 0.0, 0.0, -float(s @ s) * gains.k_v * s)
-        tau_c = np.clip(np.nan_to_num(tau_c, nan=0.0), -limit, limit)  # only after an overflow
-        if switching.variant == "boundary_layer":
-            zeta = np.clip(s / switching.boundary_width, -1.0, 1.0)
-        else:  # implicit: ζ = sat((m̂ s + h τ_c) / (h G)), ζ = sign(s) where G is 0 or inf
-            h = switching.period_s
-            ratio = (bound * s + h * tau_c) / (h * magnitude)
-            zeta = np.where(np.isfinite(ratio), np.clip(np.nan_to_num(ratio), -1.0, 1.0), np.sign(s))
-        switching_torque = np.where(zeta == 0.0, 0.0, magnitude * zeta)
-        tau = np.clip(np.nan_to_num(tau_c - switching_torque, nan=0.0), -limit, limit)
-    return LawTerms(tau=tau, e=e, e_dot=e_dot, s=s, k=k)
+    if torque_limit is None:
+        raise ValueError(f"torque_limit: the {switching.variant} variant needs {gains.n_joints} values > 0 N·m")
+    return control_torque(q, q_dot, q_d, q_dot_d, gains, torque_limit,
+                          sampler=switching.sampler(gains.n_joints), smooth_saturated=True)

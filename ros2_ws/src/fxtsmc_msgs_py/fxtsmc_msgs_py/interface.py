@@ -15,13 +15,16 @@ Topics (DESIGN §3):
   /fxtsmc_controller/diagnostics std_msgs/Float64MultiArray in blocks (see DIAGNOSTIC_BLOCKS)
 
 Blocks: a Float64MultiArray whose layout.dim are consecutive labelled blocks of `data`
-(dim[i].size entries each, dim[i].stride = dim[i].size), not the axes of one array. A bag of
-such messages can be decoded alone with `decode_blocks`.
+(dim[i].size entries each, dim[i].stride = dim[i].size), not the axes of one array. A block
+may name something instead of holding numbers: its label is `key=name` and its size 0 (the
+diagnostics' `law=fxtsmc`, `switching=explicit`); split the label at its first "=". A bag of
+such messages can be decoded alone with `decode_blocks` (a named block decodes to its name).
 """
 
 from __future__ import annotations
 
 import array
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -31,6 +34,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from fxtsmc_msgs_py.vectors import float_list, joint_vector
 
 TOPIC_JOINT_STATES = "/joint_states"
 TOPIC_COMMANDS = "/effort_controller/commands"
@@ -60,7 +65,7 @@ STREAM_QOS = _keep_last(STREAM_DEPTH)
 LOOP_QOS = _keep_last(1)
 REFERENCE_QOS = _keep_last(REFERENCE_DEPTH)
 
-# The controller's diagnostics, in this order; n-joint blocks and scalars (size 1).
+# The controller's diagnostics, in this order; n-joint blocks, scalars (size 1) and names.
 DIAGNOSTIC_BLOCKS = (
     "t",  # s, sim time of the joint state answered
     "e",  # rad, e = q − q_d, eq. (2)
@@ -69,14 +74,23 @@ DIAGNOSTIC_BLOCKS = (
     "tau",  # N·m, commanded torque (8) after the torque limit
     "k",  # N·m, k(t) (structure of b(t), eq. 15)
     "theorem_ok",  # 1 when gains.theorem_violations is empty, else 0
-    "law",  # index of the law in fxtsmc_controller.laws.LAW_NAMES
-    "switching",  # index of the variant in fxtsmc_controller.sampled_law.SWITCHING_VARIANTS
+    "law",  # named block "law=<name>": the law that computed τ (fxtsmc_controller.laws.LAW_NAMES)
+    "switching",  # named block "switching=<variant>" (fxtsmc_controller.sampled_law.SWITCHING_VARIANTS)
     "commands",  # commands sent so far
     "bad_joint_states",  # joint states refused so far
     "bad_references",  # references refused so far
     "gain_updates",  # gain sets applied so far
 )
-DIAGNOSTIC_JOINT_BLOCKS = ("e", "e_dot", "s", "tau")  # one entry per joint; the others are scalars
+DIAGNOSTIC_JOINT_BLOCKS = ("e", "e_dot", "s", "tau")  # one entry per joint
+DIAGNOSTIC_NAMED_BLOCKS = ("law", "switching")  # a name in the label, no entries; the others are scalars
+NAME_SEPARATOR = "="  # a named block's label: "<key>=<name>", size 0
+# Bags recorded before the names (up to commit 48c982c) hold law and switching as one float
+# each: the position in LAW_NAMES and SWITCHING_VARIANTS as they were then, frozen here so that
+# a later law cannot change what those bags say.
+INDEXED_NAMES = {
+    "law": ("fxtsmc", "computed_torque", "boundary_layer_smc", "ntsm"),
+    "switching": ("explicit", "boundary_layer", "implicit"),
+}
 
 COMMAND_LABEL = "effort"
 _ANSWERS_TAG = "@t_ns="  # command label "effort@t_ns=<stamp>": the joint state it answers
@@ -107,28 +121,11 @@ def clock_msg(t_ns: int) -> Clock:
 # ---------------------------------------------------------------- helpers
 
 
-def _vector(name: str, value, n: int | None = None) -> np.ndarray:
-    vector = np.asarray(value, dtype=float)
-    if vector.ndim != 1 or (n is not None and vector.size != n):
-        expected = f"({n},)" if n is not None else "a flat list"
-        raise ValueError(f"{name}: expected shape {expected}, got {vector.shape}")
-    if not np.all(np.isfinite(vector)):
-        raise ValueError(f"{name}: every entry must be finite, got {vector.tolist()}")
-    return vector
-
-
 def _doubles(name: str, value, n: int | None = None) -> array.array:
     """`value` as a message's float64 sequence: an array.array('d'), which the generated
     setters store without checking each element (a list is checked value by value). Raises
-    _vector's ValueError for a wrong shape or a non-finite entry."""
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1 and (n is None or value.size == n):
-        values = value.tolist()
-    else:
-        values = _vector(name, value, n).tolist()
-    total = sum(values)
-    if total - total != 0.0:  # an inf or NaN (or an overflowing sum): the exact check decides
-        _vector(name, values, n)
-    return array.array("d", values)
+    joint_vector's ValueError for a wrong shape or a non-finite entry."""
+    return array.array("d", float_list(name, value, n))
 
 
 def _order(field: str, names, joints: tuple[str, ...]) -> np.ndarray:
@@ -153,7 +150,7 @@ def _field(name: str, values, n: int, order: np.ndarray | None) -> np.ndarray:
         total = float(field.sum()) if field.ndim == 1 else np.nan
         if total - total == 0.0:  # flat and all finite (else the exact check below names it)
             return field
-    field = _vector(name, values, n)
+    field = joint_vector(name, values, n)
     return field if order is None else field[order]
 
 
@@ -235,7 +232,7 @@ def answers_ns_from_label(label: str) -> int | None:
 def command_from_msg(msg: Float64MultiArray, n: int) -> tuple[np.ndarray, int | None]:
     """(τ (n,) N·m, stamp in ns of the joint state it answers or None). ValueError for a wrong
     length or a non-finite entry."""
-    tau = _vector("command", msg.data, n)
+    tau = joint_vector("command", msg.data, n)
     return tau, answers_ns_from_label(msg.layout.dim[0].label) if len(msg.layout.dim) else None
 
 
@@ -317,12 +314,34 @@ def blocks_msg_from_data(labels_sizes: tuple, data: list[float]) -> Float64Multi
     return msg
 
 
+def named_label(key: str, name: str) -> str:
+    """The label of a named block: "key=name" (ValueError for an empty part or an "=" in the key)."""
+    if not key or not name or NAME_SEPARATOR in key or type(name) is not str:
+        raise ValueError(f"block {key!r}: a name block needs a key without {NAME_SEPARATOR!r} and a "
+                         f"non-empty name, got {name!r}")
+    return f"{key}{NAME_SEPARATOR}{name}"
+
+
+def split_label(label: str, size: int) -> tuple[str, str | None]:
+    """(key, name) of a block's label: a label "key=name" of size 0 is named, any other is
+    (label, None)."""
+    if size == 0 and NAME_SEPARATOR in label:
+        key, _, name = label.partition(NAME_SEPARATOR)
+        if key and name:
+            return key, name
+    return label, None
+
+
 def blocks_data(blocks: dict) -> tuple[tuple, list[float]]:
-    """Labelled blocks -> their layout ((label, size), ...) and their data, as floats."""
+    """Labelled blocks -> their layout ((label, size), ...) and their data, as floats. A str
+    value is a named block: label "key=value", no data."""
     data, labels_sizes = [], []
     for label, value in blocks.items():
         if type(value) is float or type(value) is int:  # a scalar: a block of size 1
             values = [float(value)]
+        elif type(value) is str:
+            labels_sizes.append((named_label(label, value), 0))
+            continue
         else:
             values = np.atleast_1d(np.asarray(value, dtype=float))
             if values.ndim != 1:
@@ -333,18 +352,38 @@ def blocks_data(blocks: dict) -> tuple[tuple, list[float]]:
     return tuple(labels_sizes), data
 
 
-def decode_blocks(msg: Float64MultiArray) -> dict[str, np.ndarray]:
-    """Float64MultiArray in blocks -> {label: array}. ValueError when the sizes do not add up
-    to len(data) or a label repeats."""
+def decode_blocks(msg: Float64MultiArray) -> dict[str, np.ndarray | str]:
+    """Float64MultiArray in blocks -> {label: array}, {key: name} for a named block ("key=name",
+    size 0). ValueError when the sizes do not add up to len(data) or a label (key) repeats."""
     data = np.asarray(msg.data, dtype=float)
     sizes = [dim.size for dim in msg.layout.dim]
-    labels = [dim.label for dim in msg.layout.dim]
-    if len(set(labels)) != len(labels):
-        raise ValueError(f"blocks: labels repeat: {labels}")
+    keys = [split_label(dim.label, dim.size) for dim in msg.layout.dim]
+    if len({key for key, _ in keys}) != len(keys):
+        raise ValueError(f"blocks: labels repeat: {[dim.label for dim in msg.layout.dim]}")
     if sum(sizes) + msg.layout.data_offset != data.size:
         raise ValueError(f"blocks: sizes {sizes} do not add up to {data.size} entries")
     bounds = np.cumsum([msg.layout.data_offset, *sizes])
-    return {label: data[start:end] for label, start, end in zip(labels, bounds[:-1], bounds[1:])}
+    return {key: data[start:end] if name is None else name
+            for (key, name), start, end in zip(keys, bounds[:-1], bounds[1:])}
+
+
+def diagnostics_names(blocks: dict) -> dict[str, str]:
+    """{"law": ..., "switching": ...} of decoded diagnostics: the names of the labels, or, in a
+    bag recorded before them, the names of INDEXED_NAMES at the recorded positions. ValueError
+    for a block that is neither."""
+    names = {}
+    for key in DIAGNOSTIC_NAMED_BLOCKS:
+        value = blocks.get(key)
+        if type(value) is str:
+            names[key] = value
+            continue
+        table = INDEXED_NAMES[key]
+        index = float(value[0]) if isinstance(value, np.ndarray) and value.size == 1 else math.nan
+        if not (index.is_integer() and 0 <= index < len(table)):
+            raise ValueError(f"diagnostics: block {key!r} is neither a name ({key}=NAME) nor a position in "
+                             f"{list(table)}, got {value!r}")
+        names[key] = table[int(index)]
+    return names
 
 
 def diagnostics_msg(**blocks) -> Float64MultiArray:
@@ -353,9 +392,13 @@ def diagnostics_msg(**blocks) -> Float64MultiArray:
 
 
 def diagnostics_blocks(**blocks) -> dict:
-    """The blocks of DIAGNOSTIC_BLOCKS in that order; ValueError for any other set of blocks."""
+    """The blocks of DIAGNOSTIC_BLOCKS in that order, law and switching given by name (str);
+    ValueError for any other set of blocks."""
     if set(blocks) != set(DIAGNOSTIC_BLOCKS):
         raise ValueError(f"diagnostics: expected blocks {DIAGNOSTIC_BLOCKS}, got {tuple(blocks)}")
+    if type(blocks["law"]) is not str or type(blocks["switching"]) is not str:
+        raise ValueError(f"diagnostics: law and switching are names, got {blocks['law']!r} and "
+                         f"{blocks['switching']!r}")
     return {label: blocks[label] for label in DIAGNOSTIC_BLOCKS}
 
 
@@ -366,4 +409,4 @@ def perturbation_msg(tau_p, t_ns: int) -> Float64MultiArray:
 
 def perturbation_blocks(tau_p, t_ns: int) -> dict:
     """The blocks of a /perturbation message; ValueError for a non-finite or non-flat τ_p."""
-    return {"t": t_ns / 1e9, "tau_p": _vector("tau_p", tau_p)}
+    return {"t": t_ns / 1e9, "tau_p": joint_vector("tau_p", tau_p)}

@@ -20,16 +20,22 @@ a blocking wait always includes them.
 Single-threaded: callback groups are not consulted (every callback runs alone anyway), and a
 callback that is a coroutine function is refused with TypeError (none of the suite's is).
 Tasks from `create_task` (a client future's done callbacks) run after the callbacks.
+
+The rclpy internals this needs (its C wait set, taking a message, firing a timer) are named
+only in `rclpy_internals`, which pins the rclpy version they were written against.
 """
 
 from __future__ import annotations
 
 import inspect
+import threading
 import time
 
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor, ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.task import Task
+
+from fxtsmc_msgs_py import rclpy_internals as internals
 
 _BLOCK = -1  # rcl_wait: no timeout
 EVENTS_PERIOD_S = 0.05  # wall; how often a timed wait also waits on QoS events
@@ -70,6 +76,9 @@ class LoopExecutor(Executor):
 
     def __init__(self, *, context=None, drain: bool = False, batch_period_s: float = 0.0) -> None:
         super().__init__(context=context)
+        self._shut_down = False
+        self._loop_tasks: list[Task] = []
+        self._loop_tasks_lock = threading.Lock()
         self._drain = drain
         self._batch_period_s = batch_period_s
         self._woke_at = -float("inf")
@@ -89,11 +98,24 @@ class LoopExecutor(Executor):
         self._entities = None
         super().remove_node(node)
 
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        self._shut_down = True
+        return super().shutdown(timeout_sec)
+
+    def create_task(self, callback, *args, **kwargs) -> Task:
+        """A task run once after the callbacks of a wake (rclpy's contract)."""
+        task = Task(callback, args, kwargs, executor=self)
+        with self._loop_tasks_lock:
+            self._loop_tasks.append(task)
+        Executor.wake(self)  # wake the spin; the entities are unchanged
+        return task
+
     def spin_once(self, timeout_sec: float | None = None) -> None:
         """Wait up to `timeout_sec` (None: forever) and run every callback that is ready."""
-        if self._is_shutdown:
+        if self._shut_down:
             return
-        if not self._context.ok():
+        context = self.context
+        if not context.ok():
             raise ExternalShutdownException()
         now = time.monotonic()
         if self._batch_period_s:
@@ -111,15 +133,15 @@ class LoopExecutor(Executor):
         if with_events:
             self._events_at = now
         try:
-            wait_set.wait(timeout_ns)
-            if self._is_shutdown:
+            internals.wait(wait_set, timeout_ns)
+            if self._shut_down:
                 return
-            if not self._context.ok():
+            if not context.ok():
                 raise ExternalShutdownException()
             self._dispatch(entities, wait_set, with_events)
             self._run_tasks()
         except Exception as error:
-            if isinstance(error, ExternalShutdownException) or self._context.ok():
+            if isinstance(error, ExternalShutdownException) or context.ok():
                 raise
             raise ExternalShutdownException() from error  # the context went down under a call
         self._woke_at = time.monotonic()
@@ -130,27 +152,19 @@ class LoopExecutor(Executor):
 
     def _wait_set(self, with_events: bool):
         if self._entities is None:
-            self._entities = _Entities(self.get_nodes(), (self._guard, self._sigint_gc))
+            self._entities = _Entities(self.get_nodes(), internals.executor_guard_conditions(self))
         entities = self._entities
-        wait_set = _rclpy.WaitSet(
-            len(entities.subscriptions), len(entities.guards) + len(entities.executor_guards),
-            len(entities.timers), len(entities.clients), len(entities.services),
-            entities.n_events if with_events else 0, self._context.handle)
-        for add, group in ((wait_set.add_subscription, entities.subscriptions),
-                           (wait_set.add_guard_condition, entities.guards),
-                           (wait_set.add_guard_condition, entities.executor_guards),
-                           (wait_set.add_timer, entities.timers), (wait_set.add_client, entities.clients),
-                           (wait_set.add_service, entities.services)):
-            for entity in group:
-                add(entity.handle)
+        wait_set = internals.wait_set(
+            entities.subscriptions, entities.guards + entities.executor_guards, entities.timers,
+            entities.clients, entities.services, entities.n_events if with_events else 0,
+            self.context)
         if with_events:
             for waitable in entities.waitables:
                 waitable.add_to_wait_set(wait_set)
         return wait_set, entities
 
     def _dispatch(self, entities: _Entities, wait_set, with_events: bool) -> None:
-        ready = {kind: wait_set.get_ready_entities(kind)
-                 for kind in ("timer", "subscription", "guard_condition", "client", "service")}
+        ready = internals.ready_pointers(wait_set)
         # Waitables are asked while the wait set is alive (is_ready reads it).
         waitables = [w for w in entities.waitables if w.is_ready(wait_set)] if with_events else []
         for kind, group, run in (("timer", entities.timers, _run_timer),
@@ -163,7 +177,7 @@ class LoopExecutor(Executor):
                 continue
             for entity in group:
                 try:
-                    if entity.handle.pointer in pointers:
+                    if internals.pointer(entity) in pointers:
                         run(entity)
                 except InvalidHandle:  # destroyed by an earlier callback of this wake
                     continue
@@ -172,41 +186,41 @@ class LoopExecutor(Executor):
 
     def _run_subscription(self, sub) -> None:
         while True:
-            taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            taken = internals.take_message(sub)
             if taken is None:
                 return
-            if sub._callback_type is sub.CallbackType.MessageOnly:
-                _no_coroutine(sub.callback(taken[0]))
-            else:
+            if internals.takes_message_info(sub):
                 _no_coroutine(sub.callback(*taken))
+            else:
+                _no_coroutine(sub.callback(taken[0]))
             if not self._drain:
                 return
 
     def _run_client(self, cli) -> None:
-        header, response = cli.handle.take_response(cli.srv_type.Response)
+        header, response = internals.take_response(cli)
         if header is None:
             return
         try:
             future = cli.get_pending_request(header.request_id.sequence_number)
         except KeyError:  # the request was cancelled
             return
-        future._set_executor(self)
+        internals.set_future_executor(future, self)
         future.set_result(response)
 
     def _run_tasks(self) -> None:
         """Tasks from create_task (e.g. a future's done callbacks), each run once."""
-        with self._tasks_lock:
-            tasks, self._tasks = self._tasks, []
-        for task, _, _ in tasks:
+        with self._loop_tasks_lock:
+            tasks, self._loop_tasks = self._loop_tasks, []
+        for task in tasks:
             if not task.done():
                 task()
-        with self._tasks_lock:  # a task that awaits something stays for the next wake
-            self._tasks[:0] = [t for t in tasks if not t[0].done()]
+        with self._loop_tasks_lock:  # a task that awaits something stays for the next wake
+            self._loop_tasks[:0] = [t for t in tasks if not t.done()]
 
 
 def _run_timer(tmr) -> None:
-    if tmr.handle.is_timer_ready():  # rclpy checks too: a cancelled timer can show up ready
-        tmr.handle.call_timer()
+    if tmr.is_ready():  # rclpy checks too: a cancelled timer can show up ready
+        internals.call_timer(tmr)
         _no_coroutine(tmr.callback())
 
 
@@ -216,7 +230,7 @@ def _run_guard_condition(gc) -> None:
 
 
 def _run_service(srv) -> None:
-    request, header = srv.handle.service_take_request(srv.srv_type.Request)
+    request, header = internals.take_request(srv)
     if header is not None:
         srv.send_response(_no_coroutine(srv.callback(request, srv.srv_type.Response())), header)
 

@@ -28,6 +28,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py.vectors import float_list, joint_vector
 
 STAMP = "stamp"  # a slot: builtin_interfaces/Time from integer ns (int32 sec, uint32 nanosec)
 _NS = 1_000_000_000
@@ -210,23 +211,12 @@ class _Cache(dict):
         return template
 
 
-def _finite(name: str, values, n: int) -> list:
-    """`values` as a list of n finite floats; interface's ValueError otherwise."""
-    if type(values) is np.ndarray and values.dtype == np.float64 and values.shape == (n,):
-        values = values.tolist()
-    elif not (type(values) is list and len(values) == n and all(type(x) is float for x in values)):
-        values = fx._vector(name, values, n).tolist()
-    total = sum(values)
-    if total - total != 0.0:  # an inf or NaN (or an overflowing sum): the exact check decides
-        fx._vector(name, values, n)
-    return values
-
-
 def _array(name: str, values: tuple, n: int) -> np.ndarray:
-    """Decoded floats as an (n,) array; interface's ValueError when one is not finite."""
+    """Decoded floats (always n of them) as an (n,) array; joint_vector's ValueError when one
+    is not finite (one `sum` tells)."""
     total = sum(values)
     if total - total != 0.0:
-        fx._vector(name, values, n)
+        joint_vector(name, values, n)
     return np.array(values)
 
 
@@ -263,7 +253,7 @@ class _StampedJointArrays:
         if t_ns < 0:
             fx.stamp_from_ns(t_ns)  # its ValueError
         return self._templates[(tuple(joints),)].encode(
-            *[_finite(name, values, n) for name, values in zip(self._fields, (a, b, c))], t_ns)
+            *[float_list(name, values, n) for name, values in zip(self._fields, (a, b, c))], t_ns)
 
     def decode(self, raw: bytes, joints: tuple[str, ...]):
         values = self._templates[(tuple(joints),)].decode(raw)
@@ -320,11 +310,7 @@ _ONE_DIM = struct.pack("<I", 1)
 
 def command_bytes(tau, answers_ns: int | None = None) -> bytes:
     """fx.command_msg(tau, answers_ns), serialized."""
-    try:
-        n = len(tau)
-    except TypeError:  # a scalar
-        n = fx._vector("command", tau).size  # raises
-    values = _finite("command", tau, n)
+    values = float_list("command", tau)
     label = fx.command_label(answers_ns)
     return _COMMANDS[(len(values), len(label))].encode(values, label)
 
@@ -359,17 +345,54 @@ def blocks_bytes(blocks: dict) -> bytes:
     return _BLOCKS[(labels_sizes,)].encode(data)
 
 
-def decode_blocks_bytes(raw: bytes, expected: tuple) -> dict[str, np.ndarray]:
-    """fx.decode_blocks of a serialized Float64MultiArray; `expected` is the (label, size)
-    layout to look for first (any other layout is decoded the general way)."""
+def _keys(labels_sizes: tuple) -> tuple:
+    """((key, name or None, start, end), ...) of a block layout (fx.split_label)."""
+    keys, start = [], 0
+    for label, size in labels_sizes:
+        keys.append((*fx.split_label(label, size), start, start + size))
+        start += size
+    return tuple(keys)
+
+
+_KEYS = _Cache(_keys)
+
+
+def _decode_blocks_template(raw: bytes, expected: tuple) -> dict | None:
+    """fx.decode_blocks of `raw` when it has the layout `expected`, else None."""
     values = _BLOCKS[(expected,)].decode(raw)
     if values is None:
-        return fx.decode_blocks(deserialize_message(raw, Float64MultiArray))
-    data, blocks, start = np.array(values[0]), {}, 0
-    for label, size in expected:
-        blocks[label] = data[start:start + size]
-        start += size
-    return blocks
+        return None
+    data = np.array(values[0])
+    return {key: data[start:end] if name is None else name for key, name, start, end in _KEYS[(expected,)]}
+
+
+def decode_blocks_bytes(raw: bytes, expected: tuple) -> dict[str, np.ndarray | str]:
+    """fx.decode_blocks of a serialized Float64MultiArray; `expected` is the (label, size)
+    layout to look for first (any other layout is decoded the general way)."""
+    blocks = _decode_blocks_template(raw, expected)
+    return fx.decode_blocks(deserialize_message(raw, Float64MultiArray)) if blocks is None else blocks
+
+
+def blocks_layout(blocks: dict) -> tuple:
+    """The (label, size) layout of decoded blocks (a name as its named block)."""
+    return tuple((fx.named_label(key, value), 0) if type(value) is str else (key, len(value))
+                 for key, value in blocks.items())
+
+
+class BlocksDecoder:
+    """decode_blocks_bytes for a stream whose layout may change (the diagnostics' law and
+    switching names change when the controller's parameters do): it expects the layout of the
+    last message it decoded, so a change costs one general decode."""
+
+    def __init__(self, expected: tuple = ()) -> None:
+        self.expected = expected
+
+    def __call__(self, raw: bytes) -> dict[str, np.ndarray | str]:
+        blocks = _decode_blocks_template(raw, self.expected)
+        if blocks is None:
+            blocks = fx.decode_blocks(deserialize_message(raw, Float64MultiArray))
+            self.expected = blocks_layout(blocks)
+        return blocks
 
 
 def diagnostics_bytes(**blocks) -> bytes:
@@ -377,9 +400,12 @@ def diagnostics_bytes(**blocks) -> bytes:
     return blocks_bytes(fx.diagnostics_blocks(**blocks))
 
 
-def diagnostics_layout(n_joints: int) -> tuple:
-    """The (label, size) layout of the diagnostics of an n-joint controller."""
-    return tuple((label, n_joints if label in fx.DIAGNOSTIC_JOINT_BLOCKS else 1) for label in fx.DIAGNOSTIC_BLOCKS)
+def diagnostics_layout(n_joints: int, law: str, switching: str) -> tuple:
+    """The (label, size) layout of the diagnostics of an n-joint controller running `law`
+    with `switching` (their names are in the labels: one layout, one template, per pair)."""
+    names = {"law": law, "switching": switching}
+    return tuple((fx.named_label(label, names[label]), 0) if label in names else
+                 (label, n_joints if label in fx.DIAGNOSTIC_JOINT_BLOCKS else 1) for label in fx.DIAGNOSTIC_BLOCKS)
 
 
 def perturbation_bytes(tau_p, t_ns: int) -> bytes:

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from fxtsmc_robots.quiet_pybullet import pybullet
+from fxtsmc_msgs_py.vectors import float_list, joint_vector
 
 # PyBullet clamps joint speed to 100 rad/s by default; ours must never bind.
 MAX_JOINT_VELOCITY = 1.0e4  # rad/s
@@ -92,9 +93,9 @@ class PyBulletPlant:
         pybullet.setJointMotorControlArray(
             self._body, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=cid
         )
-        self.damping = _vector("damping", damping, n)
+        self.damping = joint_vector("damping", damping, n)
         urdf_limits = read_urdf_effort_limits(cid, self._body, self._joints)
-        self.effort_limits = urdf_limits if effort_limits is None else _vector("effort_limits", effort_limits, n)
+        self.effort_limits = urdf_limits if effort_limits is None else joint_vector("effort_limits", effort_limits, n)
         if np.any(self.effort_limits <= 0):
             raise ValueError(f"effort limits must be > 0 N·m, got {self.effort_limits.tolist()}")
         self._limits = self.effort_limits.tolist()
@@ -104,8 +105,8 @@ class PyBulletPlant:
 
     def reset(self, q, q_dot) -> None:
         """Put the arm at (q, q̇), time 0, zero torque."""
-        q = _vector("q", q, self.n_joints)
-        q_dot = _vector("q_dot", q_dot, self.n_joints)
+        q = joint_vector("q", q, self.n_joints)
+        q_dot = joint_vector("q_dot", q_dot, self.n_joints)
         for joint, position, velocity in zip(self._joints, q, q_dot):
             pybullet.resetJointState(
                 self._body, joint, float(position), float(velocity), physicsClientId=self._client
@@ -121,13 +122,7 @@ class PyBulletPlant:
         """Hold τ (N·m, shape (n,)) from now on, saturated to the effort limits; returns what
         will be applied. Raises ValueError for a wrong shape or a non-finite entry (the held
         torque is then unchanged)."""
-        if type(tau) is np.ndarray and tau.dtype == np.float64 and tau.shape == (self.n_joints,):
-            values = tau.tolist()
-            total = sum(values)
-            if total - total != 0.0:  # an inf or NaN (or an overflowing sum): the exact check
-                _vector("tau", tau, self.n_joints)
-        else:
-            values = _vector("tau", tau, self.n_joints).tolist()
+        values = float_list("tau", tau, self.n_joints)
         # np.clip(τ, −limit, limit) on floats (the same comparisons)
         self._torque_list = [-hi if x < -hi else (hi if x > hi else x) for x, hi in zip(values, self._limits)]
         self._torque = np.array(self._torque_list)
@@ -189,12 +184,3 @@ class PyBulletPlant:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def _vector(name: str, value, n: int) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.shape != (n,):
-        raise ValueError(f"{name}: expected shape ({n},), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name}: every entry must be finite, got {array.tolist()}")
-    return array

@@ -18,6 +18,9 @@ held torque stays (in lockstep, the step still advances). At `duration_s` the pl
 its last state and stops. `~/reset` (std_srvs/Trigger) restarts the scenario from time 0.
 With `autostart` false the handshake also waits for `~/start` (std_srvs/Trigger), so that a
 bring-up can first make sure its recorder hears every topic.
+Parameters: the table in fxtsmc_sim.node_parameters; `perturbation`, `watchdog_timeout_s`,
+`real_time_factor` (free) and `republish_timeout_s` (lockstep) are applied when set, the rest
+is read-only.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -34,40 +38,39 @@ from std_srvs.srv import Trigger
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
+from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, declare_table, integers_as_floats
 from fxtsmc_sim.perturbation import perturbation_table
-from fxtsmc_sim.plant import physics_steps_per_control_step
+from fxtsmc_sim.node_parameters import PLANT_PARAMETERS, mode_rule, plant_rates_rule
 from fxtsmc_sim.plant import PyBulletPlant
 from fxtsmc_sim.scenarios import get_scenario
 
 HANDSHAKE_PERIOD_S = 0.01  # wall; how often the plant checks matching and answer timeouts
 WARN_PERIOD_S = 2.0
-MODES = ("lockstep", "free")
 PERTURBATION_CHUNK_STEPS = 1000  # τ_p computed for this many plant steps at a time
 
 
 class PlantNode(Node):
+    NODE_NAME = "fxtsmc_plant"
+
     def __init__(self) -> None:
-        super().__init__("fxtsmc_plant")
-        # parameters
-        self._scenario = get_scenario(self.declare_parameter("scenario", "paper68").value)
-        physics_rate_hz = float(self.declare_parameter("physics_rate_hz", 1000.0).value)
-        control_rate_hz = float(self.declare_parameter("control_rate_hz", 1000.0).value)
-        self._mode = self.declare_parameter("mode", "lockstep").value
-        self._perturbation_on = bool(self.declare_parameter("perturbation", True).value)
-        self._duration_s = float(self.declare_parameter("duration_s", self._scenario.duration_s).value)
-        self._republish_timeout_s = float(self.declare_parameter("republish_timeout_s", 0.5).value)
-        self._watchdog_timeout_s = float(self.declare_parameter("watchdog_timeout_s", 0.1).value)
-        self._min_subscribers = int(self.declare_parameter("min_subscribers", 1).value)
-        self._start_requested = bool(self.declare_parameter("autostart", True).value)
-        real_time_factor = float(self.declare_parameter("real_time_factor", 1.0).value)
-        if self._mode not in MODES:
-            raise ValueError(f"mode: expected one of {MODES}, got {self._mode!r}")
-        for name, value in (("real_time_factor", real_time_factor), ("duration_s", self._duration_s),
-                            ("republish_timeout_s", self._republish_timeout_s),
-                            ("watchdog_timeout_s", self._watchdog_timeout_s)):
-            if not value > 0.0:
-                raise ValueError(f"{name}: must be > 0, got {value!r}")
-        self._substeps = physics_steps_per_control_step(control_rate_hz, physics_rate_hz)
+        super().__init__(self.NODE_NAME)
+        # parameters, from the one table (fxtsmc_sim.node_parameters)
+        values = check_values(PLANT_PARAMETERS, declare_table(self, PLANT_PARAMETERS))
+        substeps = values if isinstance(values, str) else plant_rates_rule(
+            values["control_rate_hz"], values["physics_rate_hz"])
+        if isinstance(substeps, str):
+            raise ParameterError(substeps)
+        self._substeps = substeps
+        self._scenario = get_scenario(values["scenario"])
+        physics_rate_hz, self._mode = values["physics_rate_hz"], values["mode"]
+        self._perturbation_on = values["perturbation"]
+        self._duration_s = values["duration_s"] or self._scenario.duration_s
+        self._republish_timeout_s = values["republish_timeout_s"]
+        self._watchdog_timeout_s = values["watchdog_timeout_s"]
+        self._min_subscribers, self._start_requested = values["min_subscribers"], values["autostart"]
+        real_time_factor = values["real_time_factor"]
+        self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PLANT_PARAMETERS, parameters))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         robot = self._scenario.robot
         self._plant = PyBulletPlant(
             urdf_path=robot.urdf_path, joint_names=robot.joint_names, physics_rate_hz=physics_rate_hz,
@@ -91,7 +94,9 @@ class PlantNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/start", self._on_start)
         # timers (free mode's physics timer starts with the handshake)
-        self._physics_period_s, self._ticks = 1.0 / (physics_rate_hz * real_time_factor), 0
+        self._physics_rate_hz, self._ticks = physics_rate_hz, 0
+        self._physics_period_s = 1.0 / (physics_rate_hz * real_time_factor)
+        self._physics_timer = None
         self.create_timer(HANDSHAKE_PERIOD_S, self._on_handshake_timer)
 
     # ------------------------------------------------------------ helpers
@@ -150,7 +155,7 @@ class PlantNode(Node):
                 self._started = True
                 self._publish_state()
                 if self._mode == "free":
-                    self.create_timer(self._physics_period_s, self._on_physics_timer)
+                    self._physics_timer = self.create_timer(self._physics_period_s, self._on_physics_timer)
         elif self._mode == "lockstep" and time.monotonic() - self._published_at > self._republish_timeout_s:
             self.get_logger().info(
                 f"no answer to the state at t = {self._waiting_ns / 1e9:.6f} s; republishing",
@@ -191,6 +196,28 @@ class PlantNode(Node):
         if self._ticks % self._substeps == 0:
             self._done = self._at_horizon()
             self._publish_state()
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """Validate, then apply: from the next physics step, tick or check. The read-only rows
+        are refused by rclpy before this is called."""
+        changes = {p.name: p.value for p in parameters}
+        checked = check_values(PLANT_PARAMETERS, changes)
+        if isinstance(checked, str):
+            return SetParametersResult(successful=False, reason=checked)
+        for name in checked:
+            if (reason := mode_rule(name, self._mode)) is not None:
+                return SetParametersResult(successful=False, reason=reason)
+        if "perturbation" in checked:
+            self._perturbation_on = checked["perturbation"]
+        if "republish_timeout_s" in checked:
+            self._republish_timeout_s = checked["republish_timeout_s"]
+        if "watchdog_timeout_s" in checked:
+            self._watchdog_timeout_s = checked["watchdog_timeout_s"]
+        if "real_time_factor" in checked:
+            self._physics_period_s = 1.0 / (self._physics_rate_hz * checked["real_time_factor"])
+            if self._physics_timer is not None:
+                self._physics_timer.timer_period_ns = round(self._physics_period_s * 1e9)
+        return SetParametersResult(successful=True)
 
     def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._start_requested = True

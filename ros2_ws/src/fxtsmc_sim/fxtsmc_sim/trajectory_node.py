@@ -15,10 +15,13 @@ itself goes out only when it was not sent ahead: on the first tick, after a rese
 back), when the clock ran past the lead, and again whenever the plant republishes a tick.
 With `horizon_s` > 0 (bring-up sets the run's duration) nothing is sent ahead past it, so a
 run's bag holds exactly one reference per state.
+Parameters: the table in fxtsmc_sim.node_parameters; `lead_s` and `horizon_s` set at run time
+apply from the next tick, `scenario` and `time_grid_hz` are read-only.
 """
 
 from __future__ import annotations
 
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -27,6 +30,8 @@ from trajectory_msgs.msg import JointTrajectory
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
+from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, declare_table, integers_as_floats
+from fxtsmc_sim.node_parameters import TRAJECTORY_PARAMETERS, horizon_ns
 from fxtsmc_sim.scenarios import get_scenario
 
 
@@ -38,16 +43,21 @@ def sample_time_s(t_ns: int, time_grid_hz: float) -> float:
 
 
 class TrajectoryNode(Node):
+    NODE_NAME = "fxtsmc_trajectory"
+
     def __init__(self) -> None:
-        super().__init__("fxtsmc_trajectory", parameter_overrides=[Parameter("use_sim_time", value=True)])
-        # parameters
-        scenario = get_scenario(self.declare_parameter("scenario", "paper68").value)
-        self._time_grid_hz = float(self.declare_parameter("time_grid_hz", 0.0).value)
-        self._lead_ns = fx.time_to_ns(float(self.declare_parameter("lead_s", 0.0).value))
-        if self._lead_ns < 0:
-            raise ValueError(f"lead_s: must be >= 0, got {self._lead_ns / 1e9!r}")
-        horizon_s = float(self.declare_parameter("horizon_s", 0.0).value)
-        self._horizon_ns = fx.time_to_ns(horizon_s) + self._lead_ns // 2 if horizon_s > 0.0 else None
+        super().__init__(self.NODE_NAME, parameter_overrides=[Parameter("use_sim_time", value=True)])
+        # parameters, from the one table (fxtsmc_sim.node_parameters)
+        values = check_values(TRAJECTORY_PARAMETERS, declare_table(self, TRAJECTORY_PARAMETERS))
+        if isinstance(values, str):
+            raise ParameterError(values)
+        scenario = get_scenario(values["scenario"])
+        self._time_grid_hz = values["time_grid_hz"]
+        self._lead_s, self._horizon_s = values["lead_s"], values["horizon_s"]
+        self._lead_ns = fx.time_to_ns(self._lead_s)
+        self._horizon_ns = horizon_ns(self._horizon_s, self._lead_ns)
+        self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(TRAJECTORY_PARAMETERS, parameters))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_tick_ns = self._ahead_ns = None  # the last clock tick; the last stamp sent ahead
         self._joints = scenario.robot.joint_names
         self._reference = scenario.reference
@@ -55,6 +65,18 @@ class TrajectoryNode(Node):
         self._reference_pub = self.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
         # subscriptions
         self.create_subscription(Clock, fx.TOPIC_CLOCK, self._on_clock, fx.LOOP_QOS, raw=True)
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """Validate, then apply from the next clock tick (scenario and time_grid_hz are
+        read-only: rclpy refuses them before this is called)."""
+        checked = check_values(TRAJECTORY_PARAMETERS, {p.name: p.value for p in parameters})
+        if isinstance(checked, str):
+            return SetParametersResult(successful=False, reason=checked)
+        self._lead_s = checked.get("lead_s", self._lead_s)
+        self._horizon_s = checked.get("horizon_s", self._horizon_s)
+        self._lead_ns = fx.time_to_ns(self._lead_s)
+        self._horizon_ns = horizon_ns(self._horizon_s, self._lead_ns)
+        return SetParametersResult(successful=True)
 
     def _on_clock(self, raw: bytes) -> None:
         t_ns = wire.clock_ns(raw)

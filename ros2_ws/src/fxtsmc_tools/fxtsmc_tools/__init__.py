@@ -1,1 +1,1 @@
-"""fxtsmc command line: simulate, bring-up, report, benchmarks, and ros2-compatible verbs for wheel-only installs."""
+"""fxtsmc command line: simulate, bring-up, report, and ros2-compatible verbs for wheel-only installs."""

@@ -139,15 +139,18 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID") if k in env})
     accumulator = MetricsAccumulator(get_scenario(plan.scenario).robot.n_joints)
-    state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}}
+    state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}, "names": {}}
     horizon_ns = fx.time_to_ns(plan.duration_s - 0.5 / plan.physics_rate_hz)
 
-    layout = wire.diagnostics_layout(get_scenario(plan.scenario).robot.n_joints)
+    # the layout of the law it starts with; a law set at run time is followed (wire.BlocksDecoder)
+    decode = wire.BlocksDecoder(wire.diagnostics_layout(get_scenario(plan.scenario).robot.n_joints, plan.law,
+                                                        plan.switching))
 
     def on_diagnostics(raw: bytes) -> None:
-        blocks = wire.decode_blocks_bytes(raw, layout)
+        blocks = decode(raw)
         state["last_at"] = time.monotonic()
         state["counters"] = {name: int(blocks[name][0]) for name in ("bad_joint_states", "bad_references")}
+        state["names"] = fx.diagnostics_names(blocks)  # the law and switching that answered, by name
         if fx.time_to_ns(float(blocks["t"][0])) >= horizon_ns:
             state["final"] = True  # the answer to the state at the horizon: never applied
             return
@@ -237,7 +240,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         "control_rate_hz": plan.control_rate_hz, "physics_rate_hz": plan.physics_rate_hz,
         "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes, "subscribers": subscribers,
         "bag": None if plan.bag_dir is None else str(plan.bag_dir),
-        **state["counters"], "wall_time_s": wall, "run_wall_time_s": running,
+        **state["counters"], **state["names"], "wall_time_s": wall, "run_wall_time_s": running,
         "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / wall,
     }
     if failure:

@@ -4,7 +4,7 @@
     fxtsmc simulate --scenario paper68 --continuous [--solver rk45|rk4] [--max-step S] [--rtol R]
                     [--zero-crossing] [--json]
     fxtsmc bringup --scenario paper68 [--mode lockstep|free] [--duration S] [--json]
-    fxtsmc report BAG [--json] [--plots DIR]
+    fxtsmc report BAG [--json] [--plots DIR] [--scenario NAME]
     fxtsmc simulate --scenario paper68 [--law NAME] [--switching explicit|boundary_layer|implicit]
     fxtsmc bringup --scenario paper68 [--law NAME] [--switching VARIANT]
     fxtsmc compare --scenario paper68 [--control-rate HZ] [--json] [--plots DIR] [--rate-curve]
@@ -188,15 +188,11 @@ def _delegate(module: str, argv: list[str]) -> int:
 
 
 def law_for_scenario(name: str, scenario, switching):
-    """The controller for run_closed_loop: law `name` with the robot's controller configuration
-    (robot_gains: gains, torque limit), and the exact model where a comparison law needs it
-    (arm3 only); ValueError otherwise."""
-    from fxtsmc_controller.laws import make_law
-    from fxtsmc_controller.robot_gains import controller_config
+    """The controller for run_closed_loop: law `name` for the scenario's robot with its
+    controller configuration (laws.law_for_robot); ValueError otherwise."""
+    from fxtsmc_controller.laws import law_for_robot
 
-    config = controller_config(scenario.robot.name)
-    model = None if scenario.robot.analytic_model is None else scenario.robot.analytic_model()
-    return make_law(name, gains=config.gains, torque_limit=config.torque_limit, switching=switching, model=model)
+    return law_for_robot(scenario.robot, name, switching=switching)
 
 
 def _controller(args: argparse.Namespace, scenario, parser: argparse.ArgumentParser):

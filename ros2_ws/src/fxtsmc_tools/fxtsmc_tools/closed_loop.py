@@ -13,7 +13,8 @@ from typing import Callable
 import numpy as np
 
 from fxtsmc_controller.gains import Gains
-from fxtsmc_controller.law import LawTerms, control_torque
+from fxtsmc_controller.law import LawTerms
+from fxtsmc_controller.laws import law_for_robot
 from fxtsmc_controller.robot_gains import controller_config
 from fxtsmc_sim.perturbation import perturbation_table
 from fxtsmc_sim.plant import PyBulletPlant, physics_steps_per_control_step
@@ -96,9 +97,8 @@ def run_closed_loop(
     m, n = int(round(duration_s * control_rate_hz)), scenario.robot.n_joints
     robot = scenario.robot
     torque_limit = np.asarray(config.torque_limit, dtype=float)  # the controller's (≤ the actuators')
-    if controller is None:
-        def controller(q, q_dot, ref):
-            return control_torque(q, q_dot, ref.q_d, ref.q_dot_d, gains, torque_limit)
+    if controller is None:  # the paper's law, explicit (law_for_robot's default)
+        controller = law_for_robot(robot, gains=gains, torque_limit=torque_limit)
     signals = {name: np.empty((m, n)) for name in TAPE_SIGNALS}
     k_gain = np.empty(m)
     reference, perturbation = scenario.reference, scenario.perturbation

@@ -26,11 +26,11 @@ import dataclasses
 import time
 
 import numpy as np
-from scipy.integrate import RK45
 
 from fxtsmc_controller.gains import Gains
-from fxtsmc_controller.law import LawTerms, control_torque, sliding_surface, switching_term, time_varying_gain
+from fxtsmc_controller.law import LawTerms, control_torque, sliding_surface
 from fxtsmc_tools.closed_loop import TAPE_SIGNALS, Tape
+from fxtsmc_tools.scipy_internals import MaxNormRK45  # ode45's max-norm error test
 from fxtsmc_robots.arm3 import Arm3Model
 from fxtsmc_sim.scenarios import Scenario
 
@@ -132,14 +132,12 @@ class ArmClosedLoopODE:
         return terms, self.scenario.perturbation.torque(t)
 
     def _held_mode_torque(self, q, q_dot, q_d, q_dot_d) -> LawTerms:
-        # (8) with τ_s,i = mode_i |s_i|^{λ_s tanh(s_i²)}; the magnitude is 1 at s_i = 0 (its limit).
-        g = self.gains
-        e, e_dot = q - q_d, q_dot - q_dot_d
-        s = sliding_surface(e, e_dot, g)
-        k = time_varying_gain(float(np.sqrt(e @ e)), float(np.sqrt(e_dot @ e_dot)), g.k_poly)
-        magnitude = np.where(s == 0.0, 1.0, np.abs(switching_term(s, g.lambda_s)))
-        tau = -float(s @ s) * g.k_v * s - (k + g.k_s) * self.mode * magnitude
-        return LawTerms(tau=np.clip(tau, -self.torque_limit, self.torque_limit), e=e, e_dot=e_dot, s=s, k=k)
+        # (8) with sign(s_i) sampled as the held mode_i: τ_s,i = mode_i |s_i|^{λ_s tanh(s_i²)}.
+        return control_torque(q, q_dot, q_d, q_dot_d, self.gains, self.torque_limit, sampler=self._held_mode)
+
+    def _held_mode(self, s, tau_c, magnitude) -> np.ndarray:
+        """The switching sampler of law.torque_from_surface: ζ = the held mode (±1 per joint)."""
+        return self.mode
 
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         self.evals += 1
@@ -152,16 +150,6 @@ class ArmClosedLoopODE:
         """s (7) at (t, x), rad/s."""
         ref = self.scenario.reference.sample(t)
         return sliding_surface(x[:self.n] - ref.q_d, x[self.n:] - ref.q_dot_d, self.gains)
-
-
-class _SimulinkRK45(RK45):
-    """scipy's Dormand–Prince with ode45's max-norm error test, counting step attempts."""
-
-    attempts = 0
-
-    def _estimate_error_norm(self, K, h, scale):
-        self.attempts += 1
-        return float(np.max(np.abs(self._estimate_error(K, h) / scale)))
 
 
 def run_continuous(
@@ -231,7 +219,7 @@ def _integrate_rk45(ode, x0, grid, options):
         return np.maximum(atol0, rtol * x_max) if auto_atol else atol0
 
     def new_solver(t, x):
-        return _SimulinkRK45(ode, t, x, t_end, max_step=options.max_step_s, rtol=rtol, atol=atol())
+        return MaxNormRK45(ode, t, x, t_end, max_step=options.max_step_s, rtol=rtol, atol=atol())
 
     if options.zero_crossing:
         ode.mode = np.where(ode.surface(0.0, x0) >= 0, 1.0, -1.0)

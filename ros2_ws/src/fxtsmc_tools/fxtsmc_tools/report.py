@@ -1,10 +1,18 @@
-"""`fxtsmc report BAG [--json] [--plots DIR]`: Tables 1-2, peak torques, settling time and
-Figures 1-8 of a recorded run, from the bag alone (no re-simulation), streaming (memory flat).
+"""`fxtsmc report BAG [--json] [--plots DIR] [--scenario NAME]`: Tables 1-2, peak torques,
+settling time and Figures 1-8 of a recorded run, from the bag alone (no re-simulation),
+streaming (memory flat).
 
 The metrics come from the controller's diagnostics (t, e, ė, τ of every answered state), fed
 to the same accumulator as the live bring-up, in the same order, so the numbers are the live
 run's. Like the live run, they leave out the answer to the plant's last state (the horizon,
-the last /clock of the bag), which no physics step follows. /joint_states, /reference and /perturbation add q, q_d and τ_p to the figures.
+the last /clock of the bag), which no physics step follows. /joint_states, /reference and
+/perturbation add q, q_d and τ_p to the figures.
+
+The law and switching that ran are read by name from the diagnostics' labels (law=NAME,
+switching=NAME; a bag recorded before the names holds their positions, read with
+interface.INDEXED_NAMES). The scenario is what the bag folder's parameters.yaml (written by
+`fxtsmc bringup`) says the plant ran; a bag without one (recorded by hand) does not say, and
+the report says so, leaves out the paper's columns, and takes --scenario NAME instead.
 """
 
 from __future__ import annotations
@@ -22,8 +30,34 @@ from fxtsmc_msgs_py import interface as fx
 RUN_TOPICS = (fx.TOPIC_DIAGNOSTICS, fx.TOPIC_JOINT_STATES, fx.TOPIC_REFERENCE, fx.TOPIC_PERTURBATION)
 
 
+PARAMETERS_FILE = "parameters.yaml"  # in the bag folder: `ros2 param dump` of the graph's nodes
+SCENARIO_NODES = ("fxtsmc_plant", "fxtsmc_trajectory")  # whose `scenario` parameter names it, in this order
+
+
 class ReportError(RuntimeError):
     """A bag that cannot be reported on; the message says why."""
+
+
+def recorded_scenario(path: str) -> str | None:
+    """The scenario the bag at `path` says ran: the plant's (else the trajectory's) `scenario`
+    parameter in the folder's parameters.yaml; None when there is no such file or entry.
+    ReportError for a file that cannot be read."""
+    import yaml
+
+    folder = Path(path)
+    parameters_file = (folder if folder.is_dir() else folder.parent) / PARAMETERS_FILE
+    if not parameters_file.is_file():
+        return None
+    try:
+        parameters = yaml.safe_load(parameters_file.read_text())
+    except (OSError, yaml.YAMLError) as error:
+        raise ReportError(f"{parameters_file}: cannot be read: {error}") from None
+    for node in SCENARIO_NODES:
+        entry = parameters.get(node) if isinstance(parameters, dict) else None
+        values = entry.get("ros__parameters") if isinstance(entry, dict) else None
+        if isinstance(values, dict) and isinstance(values.get("scenario"), str):
+            return values["scenario"]
+    return None
 
 
 def analyse_bag(path: str, plots: Path | None = None) -> dict:
@@ -48,6 +82,7 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
         raise ReportError(f"bag '{path}' has no messages on {fx.TOPIC_DIAGNOSTICS}, which the report needs; "
                           f"it has: {', '.join(sorted(counts)) or 'no topics'}")
     accumulator, series = None, PlotSeries()
+    laws = []  # (t, {"law": ..., "switching": ...}) at the first diagnostics and at every change
     held = None  # the latest diagnostics, added once a later one shows it is not the horizon's
     horizon_ns = None  # the last /clock in the bag
     first_log_ns = last_log_ns = None
@@ -57,6 +92,9 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
                 blocks = fx.decode_blocks(deserialize_message(message.data, Float64MultiArray))
                 if accumulator is None:
                     accumulator = MetricsAccumulator(blocks["e"].size)
+                names = fx.diagnostics_names(blocks)
+                if not laws or names != laws[-1][1]:
+                    laws.append((float(blocks["t"][0]), names))
                 if held is not None:
                     accumulator.add(held["t"], held["e"], held["e_dot"], held["tau"])
                 held = blocks
@@ -87,6 +125,9 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
     span_s = (last_log_ns - first_log_ns) / 1e9
     result = {
         "bag": str(path),
+        "scenario": recorded_scenario(path),  # None: the bag does not say
+        **laws[0][1],  # the law and switching at the first step, by name
+        "law_changes": [{"t_s": t, **names} for t, names in laws[1:]],  # set at run time
         **metrics,
         # The run's own wall time and pace, read from the receive times of the diagnostics.
         "wall_time_s": span_s,
@@ -95,7 +136,8 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
         "report_time_s": time.perf_counter() - start,
     }
     if plots is not None:
-        result["figures"] = [str(p) for p in write_figures(series, plots, title=Path(path).name)]
+        title = f"{Path(path).name} ({result['law']}, {result['switching']})"
+        result["figures"] = [str(p) for p in write_figures(series, plots, title=title)]
     return result
 
 
@@ -104,18 +146,40 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("bag", help="bag folder (rosbag2 layout, MCAP) recorded from the graph")
     parser.add_argument("--json", action="store_true", help="print one JSON object (the keys of fxtsmc simulate)")
     parser.add_argument("--plots", type=Path, metavar="DIR", help="write Figures 1-8 as PNG files into DIR")
+    parser.add_argument("--scenario", metavar="NAME",
+                        help=f"the scenario that ran, for a bag whose folder has no {PARAMETERS_FILE} "
+                             "(fxtsmc bringup writes it); refused when it contradicts the bag's")
     args = parser.parse_args(argv)
     try:
+        recorded = recorded_scenario(args.bag)
+        if args.scenario is not None:
+            from fxtsmc_sim.scenarios import SCENARIOS
+
+            if args.scenario not in SCENARIOS:
+                raise ReportError(f"--scenario: unknown scenario {args.scenario!r}; "
+                                  f"known: {', '.join(sorted(SCENARIOS))}")
+            if recorded is not None and recorded != args.scenario:
+                raise ReportError(f"--scenario {args.scenario}: the bag says it ran {recorded} "
+                                  f"({Path(args.bag) / PARAMETERS_FILE})")
         result = analyse_bag(args.bag, args.plots)
     except ReportError as error:
         print(f"fxtsmc report: error: {error}", file=sys.stderr)
         return 2
+    scenario = result["scenario"] = result["scenario"] or args.scenario
+    if scenario is None:
+        print(f"fxtsmc report: note: the bag does not say which scenario ran (no {PARAMETERS_FILE} naming it "
+              f"beside the bag); the paper's columns are left out; pass --scenario NAME to name it",
+              file=sys.stderr)
     if args.json:
         print(json.dumps(result))
         return 0
     from fxtsmc_tools.tables import metrics_table
 
-    print(metrics_table(result, title=f"fxtsmc report: {args.bag}", paper_columns="paper68" in str(args.bag)))
+    title = (f"fxtsmc report: {args.bag}: scenario {scenario or 'not recorded'}, law {result['law']} "
+             f"(switching {result['switching']})")
+    print(metrics_table(result, title=title, paper_columns=scenario == "paper68"))
+    for change in result["law_changes"]:
+        print(f"from t = {change['t_s']:.6g} s: law {change['law']} (switching {change['switching']})")
     for figure in result.get("figures", []):
         print(f"figure: {figure}")
     return 0

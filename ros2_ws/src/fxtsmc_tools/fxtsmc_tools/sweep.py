@@ -20,9 +20,9 @@ A run is *settled* if every |e_i| < 1e-3 rad from its settling time to the end, 
 Tables 1-2. The rows are sorted by run index before they are written, so `runs.csv` is the
 same byte for byte whichever executor ran it.
 
-Output in --out DIR: runs.csv (one row per run: spec columns, then metric columns; also
-runs.parquet if pyarrow is installed), summary.json (counts, worst cases with their run index,
-medians, wall time) and summary.png (histograms of settling time and of RMSE(e_i)).
+Output in --out DIR: runs.csv (one row per run: spec columns, then metric columns),
+summary.json (counts, worst cases with their run index, medians, wall time) and summary.png
+(histograms of settling time and of RMSE(e_i)).
 """
 
 from __future__ import annotations
@@ -311,17 +311,6 @@ def table_csv(rows: list[dict]) -> str:
     return buffer.getvalue()
 
 
-def write_parquet(rows: list[dict], path: Path) -> bool:
-    """runs.parquet beside runs.csv if pyarrow is installed (it is not required); True if written."""
-    try:
-        import pyarrow
-        import pyarrow.parquet
-    except ImportError:
-        return False
-    pyarrow.parquet.write_table(pyarrow.Table.from_pylist(rows), path)
-    return True
-
-
 def summarize(rows: list[dict]) -> dict:
     """Counts, worst cases (with their run index) and medians of the table."""
     n = sum(1 for key in rows[0] if key.startswith("rmse_e_rad_"))
@@ -496,8 +485,6 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "runs.csv").write_text(table_csv(rows))
     files = [args.out / "runs.csv"]
-    if write_parquet(rows, args.out / "runs.parquet"):
-        files.append(args.out / "runs.parquet")
     summary = {
         **dataclasses.asdict(settings),
         "seed": args.seed if args.monte_carlo else None, "monte_carlo": args.monte_carlo,

@@ -1,7 +1,7 @@
 # Gains for the KUKA iiwa 7-DOF of pybullet_data (scenario iiwa7), for
 #   ros2 run fxtsmc_controller controller --ros-args --params-file config/iiwa7.yaml
-# The same numbers as fxtsmc_controller.robot_gains.CONTROLLER_CONFIGS["iiwa7"] (a test checks
-# it), where the choice is explained: K_s scaled to each joint's inertia and gravity, tiny K_v on
+# The one place these numbers are written (fxtsmc_controller/robot_gains.py reads them and
+# explains the choice): K_s scaled to each joint's inertia and gravity, tiny K_v on
 # the light wrist, λ_s = 1.5, a stiffer surface (Λ = 200, K_e = 300) on joints 5-7, k(t) small.
 # All meet Theorem 1's conditions on the gains (6), (10), positive definiteness, c0 > 0.
 # torque_limit: the controller's saturation (N·m); the URDF's 300 N·m except on the wrist.

@@ -150,8 +150,9 @@ class BagWriter:
         """Close the open chunk if it holds messages older than `chunk_max_age_s`."""
         if self._unflushed_since is not None and \
                 time.monotonic() - self._unflushed_since >= self._chunk_max_age_s:
-            # mcap-python closes chunks only by size; its chunk-closing step is not public.
-            self._mcap._Writer__finalize_chunk()
+            # Writer.flush (public since mcap 1.6): closes the open chunk and writes it with its
+            # message indexes; _DirectFile has no buffer, so its flush() has nothing to do.
+            self._mcap.flush()
             self._unflushed_since = None
 
     @property

@@ -1,6 +1,6 @@
 """The graph's traffic without the graph, for recorder and report benchmarks.
 
-    python -m fxtsmc_tools.traffic --steps N --rate STEPS_PER_S
+    python benchmarks/traffic.py --steps N --rate STEPS_PER_S
 
 Per step it publishes what one lockstep step of the graph publishes, with the same types,
 sizes and QoS: /clock, /perturbation, /joint_states, /reference, /effort_controller/commands
@@ -38,7 +38,7 @@ def step_messages(k: int, rng: np.random.Generator) -> dict:
     t_ns = k * 1_000_000
     x = rng.normal(size=(6, 3))
     diagnostics = fx.diagnostics_msg(t=t_ns / 1e9, e=x[0], e_dot=x[1], s=x[2], tau=x[3], k=1.0, theorem_ok=1.0,
-                                     law=0.0, switching=0.0,
+                                     law="fxtsmc", switching="explicit",
                                      commands=float(k), bad_joint_states=0.0, bad_references=0.0,
                                      gain_updates=0.0)
     return {

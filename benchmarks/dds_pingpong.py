@@ -1,7 +1,7 @@
 """A bare DDS ping-pong between two processes: the floor for a lockstep ROS graph.
 
-    python -m fxtsmc_tools.dds_pingpong pong                 # echoes /fxtsmc_ping to /fxtsmc_pong
-    python -m fxtsmc_tools.dds_pingpong ping --count 2000    # prints round trips per second
+    python benchmarks/dds_pingpong.py pong                 # echoes /fxtsmc_ping to /fxtsmc_pong
+    python benchmarks/dds_pingpong.py ping --count 2000    # prints round trips per second
 
 Messages are std_msgs/Float64MultiArray with one value per joint, as the effort commands; QoS
 reliable, depth 1, as a lockstep exchange needs. They go as serialized bytes (raw
@@ -9,8 +9,7 @@ subscriptions, the pong echoes the bytes it takes), as the nodes send theirs
 (fxtsmc_msgs_py.wire); `--payload objects` sends and takes rclpy message objects instead.
 Each side spins the executor the nodes spin (`--executor loop`, fxtsmc_msgs_py's
 LoopExecutor, the default as in fxtsmc_msgs_py.node_main; `single` for rclpy's
-SingleThreadedExecutor, `events` for its C++ EventsExecutor, spun with spin_once), so the
-figure is what rclpy over this RMW can do per exchange with that executor.
+SingleThreadedExecutor), so the figure is what rclpy over this RMW can do per exchange with that executor.
 """
 
 from __future__ import annotations

@@ -1,12 +1,12 @@
 """How the in-process cost grows with the number of joints: arm3 (n = 3) against iiwa7 (n = 7).
 
 `measure_ndof_scaling()` measures both robots side by side in one call, by the method of
-fxtsmc_tools.bench: the in-process closed loop (control = physics = RATE_HZ) and bare PyBullet
+bench.py: the in-process closed loop (control = physics = RATE_HZ) and bare PyBullet
 stepping of the same robot (set the torques, step, read the joint states), in interleaved
 rounds, medians; the time per step spent outside PyBullet (the law, the reference, the
 perturbation and the tape) is 1/closed_loop − 1/bare_step. Self-contained: bench.py wires it in.
 
-    python -m fxtsmc_tools.bench_ndof     # prints the table and the JSON
+    python benchmarks/bench_ndof.py       # prints the table and the JSON
 """
 
 from __future__ import annotations

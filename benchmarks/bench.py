@@ -1,4 +1,4 @@
-"""`make bench`: throughputs measured side by side in one run, each as a ratio to its limit.
+"""`make bench` (`python benchmarks/bench.py`): throughputs measured side by side in one run, each as a ratio to its limit.
 
 Every figure is the median of interleaved rounds (drift in machine load hits all alike); the
 machine is shared, so compare ratios, not absolute rates, and across commits only bench.json
@@ -21,9 +21,10 @@ files from similar loads.
     round trip), and 10 s of paper68 unrecorded.
 (d) The recorder on the lockstep graph: messages/s recorded against the graph's message rate
     (its 6 topics × steps / wall time), with the drop count and the wall time of 10 s of paper68
-    at 1 kHz; then minutes of that traffic (fxtsmc_tools.traffic, sped up) with the recorder's
+    at 1 kHz; then minutes of that traffic (benchmarks/traffic.py, sped up) with the recorder's
     memory as the bag grows and the report's peak memory on that bag against a small one.
-Writes bench.json beside the printout.
+Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
+with the built packages on the path (`source env.sh`).
 """
 
 from __future__ import annotations
@@ -45,7 +46,10 @@ from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
 from fxtsmc_tools.closed_loop import run_closed_loop
 from fxtsmc_sim.plant import PyBulletPlant, pybullet
+from fxtsmc_robots.robots import ARM3_ROBOT
 from fxtsmc_sim.scenarios import get_scenario
+
+BENCHMARKS = Path(__file__).resolve().parent  # this folder: the other harnesses run as scripts
 
 CONTROL_RATE_HZ = 1000.0
 RATE_HZ = CONTROL_RATE_HZ  # the graph sections run control = physics = 1 kHz
@@ -83,7 +87,7 @@ def _closed_loop_sim_s_per_wall_s(physics_rate_hz: float) -> float:
 
 def _law_us(rng: np.random.Generator) -> float:
     """µs per control_torque call with the paper's gains and limits, n = 3."""
-    gains, limit = Gains(), np.array([1000.0, 800.0, 500.0])
+    gains, limit = Gains(), np.asarray(ARM3_ROBOT.effort_limits, dtype=float)
     inputs = [rng.normal(size=(LAW_CALLS, 3)) * scale for scale in (0.01, 0.1, 0.01, 0.1)]
     rows = [[x[i] for x in inputs] for i in range(LAW_CALLS)]
     start = time.perf_counter()
@@ -116,7 +120,7 @@ def _nodes_executor() -> str:
 def _pingpong_round_trips_per_s(env: dict) -> float:
     from fxtsmc_tools.processes import ProcessGroup
 
-    module = [sys.executable, "-m", "fxtsmc_tools.dds_pingpong"]
+    module = [sys.executable, str(BENCHMARKS / "dds_pingpong.py")]
     executor = ["--executor", _nodes_executor()]  # the nodes' executor
     with ProcessGroup(env) as group:
         group.start("pong", [*module, "pong", *executor])
@@ -170,7 +174,7 @@ def _recorder_section(env: dict, workdir: Path) -> dict:
     from fxtsmc_tools.bag.storage import open_bag
     from fxtsmc_tools.bringup import BringupPlan, run_bringup
     from fxtsmc_tools.processes import ProcessGroup
-    from fxtsmc_tools.traffic import TOPICS
+    from traffic import TOPICS
 
     # (a) The real graph, recorded at its full rate.
     graph_bag = workdir / "graph"
@@ -199,7 +203,7 @@ def _recorder_section(env: dict, workdir: Path) -> dict:
                                             "-o", str(big_bag), *TOPICS],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         traffic_started = time.perf_counter()
-        traffic = subprocess.Popen([sys.executable, "-m", "fxtsmc_tools.traffic", "--steps", str(steps),
+        traffic = subprocess.Popen([sys.executable, str(BENCHMARKS / "traffic.py"), "--steps", str(steps),
                                     "--rate", str(TRAFFIC_SPEEDUP * graph["steps_per_s"])],
                                    env=env, stdout=subprocess.PIPE, text=True)
         while traffic.poll() is None:  # (bytes of the bag on disk, recorder memory)
@@ -295,7 +299,7 @@ def main() -> int:
           f"arrays): "
           f"{law['numpy_floor_us']:.1f} µs   ratio floor/law {law['ratio_floor_over_law']:.3f}")
 
-    from fxtsmc_tools.bench_ndof import SCENARIO_OF_N, measure_ndof_scaling
+    from bench_ndof import SCENARIO_OF_N, measure_ndof_scaling
 
     ndof = measure_ndof_scaling()
     result["ndof"] = {str(n): row for n, row in ndof.items()}

@@ -1,0 +1,92 @@
+"""The plant node's and the trajectory node's ROS parameters: one table each, and their pure
+cross-field checks (tested without ROS; fxtsmc_msgs_py.parameter_table does the rest).
+
+Read-only is every parameter a running node could not honour: what builds the plant (scenario,
+rates, mode), what only the start handshake reads (min_subscribers, autostart: `~/start` is
+the run-time route), the horizon a run ends at (a plant that has stopped does not restart when
+it is raised), and the trajectory's scenario and time grid (the plant's physics rate). The
+others are validated and applied: the plant reads them at every physics step or handshake
+tick, the trajectory node at every clock tick. A run-time parameter of the other stepping mode
+(the watchdog and the pace are free mode's, the republish timeout lockstep's) would do
+nothing, so it is refused too.
+"""
+
+from __future__ import annotations
+
+import math
+
+from fxtsmc_msgs_py.interface import time_to_ns
+from fxtsmc_msgs_py.parameter_table import ParameterSpec
+from fxtsmc_sim.plant import physics_steps_per_control_step
+from fxtsmc_sim.scenarios import SCENARIOS
+
+MODES = ("lockstep", "free")
+POSITIVE = (0.0, math.inf)  # with exclusive_low: > 0
+
+PLANT_PARAMETERS = (
+    ParameterSpec("scenario", "string", "paper68", "", None,
+                  "robot, initial state and perturbation (fxtsmc_sim.scenarios)", True, tuple(SCENARIOS)),
+    ParameterSpec("physics_rate_hz", "double", 1000.0, "Hz", POSITIVE,
+                  "PyBullet steps per sim second; a whole multiple of control_rate_hz", True, exclusive_low=True),
+    ParameterSpec("control_rate_hz", "double", 1000.0, "Hz", POSITIVE,
+                  "states published (and commands awaited, in lockstep) per sim second", True, exclusive_low=True),
+    ParameterSpec("mode", "string", "lockstep", "", None,
+                  "lockstep: wait for the command answering each state; free: physics on a wall-clock "
+                  "timer, zero-order hold", True, MODES),
+    ParameterSpec("perturbation", "bool", True, "", None,
+                  "whether the scenario's τ_p acts (and is published on /perturbation); applied at the "
+                  "next physics step"),
+    ParameterSpec("duration_s", "double", 0.0, "s", (0.0, math.inf),
+                  "sim time at which the plant publishes its last state and stops; 0: the scenario's "
+                  "horizon", True),
+    ParameterSpec("republish_timeout_s", "double", 0.5, "s", POSITIVE,
+                  "lockstep: wall time without an answer after which the current state is republished; "
+                  "applied at the next check", exclusive_low=True),
+    ParameterSpec("watchdog_timeout_s", "double", 0.1, "s", POSITIVE,
+                  "free mode: wall time without a valid command after which the torque is zeroed; "
+                  "applied at the next physics tick", exclusive_low=True),
+    ParameterSpec("min_subscribers", "integer", 1, "", (0, math.inf),
+                  "subscriptions of /joint_states matched before state 0 goes out", True),
+    ParameterSpec("autostart", "bool", True, "", None,
+                  "start once matched; false: also wait for ~/start (std_srvs/Trigger)", True),
+    ParameterSpec("real_time_factor", "double", 1.0, "sim s per wall s", POSITIVE,
+                  "free mode: pace of the physics timer; applied from the next tick", exclusive_low=True),
+)
+
+TRAJECTORY_PARAMETERS = (
+    ParameterSpec("scenario", "string", "paper68", "", None,
+                  "the reference (and its joints) of this scenario (fxtsmc_sim.scenarios)", True, tuple(SCENARIOS)),
+    ParameterSpec("time_grid_hz", "double", 0.0, "Hz", (0.0, math.inf),
+                  "the plant's physics rate: stamps are snapped to its grid before sampling; 0: none", True),
+    ParameterSpec("lead_s", "double", 0.0, "s", (0.0, math.inf),
+                  "each clock tick t also sends the reference at t + lead_s (one control period in "
+                  "bring-up); applied at the next tick"),
+    ParameterSpec("horizon_s", "double", 0.0, "s", (0.0, math.inf),
+                  "nothing is sent ahead past this sim time (the run's duration); 0: no horizon; "
+                  "applied at the next tick"),
+)
+
+# The run-time parameters that act in one stepping mode only.
+_MODE_OF = {"republish_timeout_s": "lockstep", "watchdog_timeout_s": "free", "real_time_factor": "free"}
+
+
+def plant_rates_rule(control_rate_hz: float, physics_rate_hz: float) -> int | str:
+    """Physics steps per control step (a whole number >= 1), or an error string naming both rates."""
+    try:
+        return physics_steps_per_control_step(control_rate_hz, physics_rate_hz)
+    except ValueError as error:
+        return f"physics_rate_hz, control_rate_hz: {error}"
+
+
+def mode_rule(name: str, mode: str) -> str | None:
+    """Why setting `name` at run time would do nothing in `mode`, or None when it acts there."""
+    wanted = _MODE_OF.get(name)
+    if wanted is None or wanted == mode:
+        return None
+    return f"{name}: acts in {wanted} mode only, and this plant runs {mode} (mode is read-only)"
+
+
+def horizon_ns(horizon_s: float, lead_ns: int) -> int | None:
+    """The last stamp the trajectory node may send ahead (half a lead of slack for the grid), or
+    None for no horizon (horizon_s == 0)."""
+    return time_to_ns(horizon_s) + lead_ns // 2 if horizon_s > 0.0 else None
