@@ -44,11 +44,12 @@ def fresh_domain_id() -> int:
             continue
         _held_domains.append((domain, fd))
         return domain
-    if not _held_domains:
+    mine = [entry for entry in _held_domains if entry[0] in domains]
+    if not mine:
         raise RuntimeError(f"every ROS domain in {domains} is held by other test runs")
-    domain, fd = _held_domains.pop(0)
-    _held_domains.append((domain, fd))
-    return domain
+    _held_domains.remove(mine[0])
+    _held_domains.append(mine[0])
+    return mine[0][0]
 
 
 def terminate(process: subprocess.Popen, timeout_s: float) -> None:

@@ -89,16 +89,20 @@ def test_children_die_with_a_killed_supervisor(tmp_path):
         process.kill()
 
 
-def test_two_test_processes_never_draw_the_same_ros_domain(tmp_path):
+def test_two_test_processes_never_draw_the_same_ros_domain(monkeypatch):
     """conftest.fresh_domain_id claims each domain with a file lock: a second process (another
-    test run on this machine) never gets one this one holds, even from the same base."""
+    test run on this machine) never gets one this one holds, even from the same base. Both draw
+    from a range of ten that no other test uses (FXTSMC_TEST_DOMAINS), five each."""
     from conftest import fresh_domain_id
 
+    monkeypatch.setenv("FXTSMC_TEST_DOMAINS", "220-229")
+    monkeypatch.setenv("FXTSMC_TEST_DOMAIN_BASE", "0")
     mine = {fresh_domain_id() for _ in range(5)}
     script = ("import sys; sys.path.insert(0, %r); from conftest import fresh_domain_id; "
               "print(sorted({fresh_domain_id() for _ in range(5)}))" % str(Path(__file__).parent))
-    env = dict(os.environ, FXTSMC_TEST_DOMAIN_BASE=os.environ.get("FXTSMC_TEST_DOMAIN_BASE", str(os.getpid())))
-    other = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    other = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=dict(os.environ),
+                           timeout=60)
     assert other.returncode == 0, other.stderr
     theirs = set(ast.literal_eval(other.stdout.strip()))
     assert len(mine) == len(theirs) == 5 and not mine & theirs, (mine, theirs)
+    assert mine | theirs == set(range(220, 230))
