@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 # Domains 0-101 map to UDP ports below Linux's ephemeral range (ROS 2's domain ID guide);
-# FXTSMC_TEST_DOMAINS=LO-HI sets another range (e.g. to leave room for a graph of your own).
-_DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "fxtsmc-test-domains"
+# FXTSMC_TEST_DOMAINS=LO-HI sets another range (e.g. to leave room for a graph of your own), and
+# FXTSMC_TEST_DOMAIN_LOCKS another folder for the locks.
 _held_domains: list[tuple[int, int]] = []  # (domain, locked fd), held until this process exits
 _domain_draws = itertools.count()
 
@@ -30,13 +30,14 @@ def fresh_domain_id() -> int:
     When this process holds every free one, it reuses its own oldest (whose test has ended)."""
     domains = _domain_range()
     start = int(os.environ.get("FXTSMC_TEST_DOMAIN_BASE", os.getpid())) + next(_domain_draws)
-    _DOMAIN_LOCKS.mkdir(exist_ok=True)
+    locks = Path(os.environ.get("FXTSMC_TEST_DOMAIN_LOCKS", Path(tempfile.gettempdir()) / "fxtsmc-test-domains"))
+    locks.mkdir(exist_ok=True)
     held = {domain for domain, _ in _held_domains}
     for k in range(len(domains)):
         domain = domains[(start + k) % len(domains)]
         if domain in held:
             continue
-        fd = os.open(_DOMAIN_LOCKS / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        fd = os.open(locks / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

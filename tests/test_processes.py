@@ -89,12 +89,14 @@ def test_children_die_with_a_killed_supervisor(tmp_path):
         process.kill()
 
 
-def test_two_test_processes_never_draw_the_same_ros_domain(monkeypatch):
+def test_two_test_processes_never_draw_the_same_ros_domain(monkeypatch, tmp_path):
     """conftest.fresh_domain_id claims each domain with a file lock: a second process (another
     test run on this machine) never gets one this one holds, even from the same base. Both draw
-    from a range of ten that no other test uses (FXTSMC_TEST_DOMAINS), five each."""
+    five from a range of ten, with locks in a folder of this test's own (so that another run
+    of this test at the same time is not a third party)."""
     from conftest import fresh_domain_id
 
+    monkeypatch.setenv("FXTSMC_TEST_DOMAIN_LOCKS", str(tmp_path))
     monkeypatch.setenv("FXTSMC_TEST_DOMAINS", "220-229")
     monkeypatch.setenv("FXTSMC_TEST_DOMAIN_BASE", "0")
     mine = {fresh_domain_id() for _ in range(5)}
