@@ -108,11 +108,27 @@ class _Progress:
         print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
 
 
-def _parameters_in_force(node, names: tuple[str, ...], timeout_s: float = 5.0) -> dict:
-    """{node: {ros__parameters: {...}}} of the named nodes, as `ros2 param dump` writes them."""
+PARAMETER_CALL_TIMEOUT_S = 5.0  # wall, one GetParameters call; tried again until STALL_TIMEOUT_S
+
+
+def _parameters_in_force(node, names: tuple[str, ...]) -> dict:
+    """{node: {ros__parameters: {...}}} of the named nodes, as `ros2 param dump` writes them.
+    A call that times out is made again (on a loaded machine a service may drop its first
+    response while its reply channel is still being matched), up to STALL_TIMEOUT_S per node."""
     from fxtsmc_tools.ros2cli.param import Remote, parameters_of
 
-    return {name.lstrip("/"): {"ros__parameters": parameters_of(Remote(node, name, timeout_s))} for name in names}
+    parameters = {}
+    for name in names:
+        deadline = time.monotonic() + STALL_TIMEOUT_S
+        while True:
+            try:
+                parameters[name.lstrip("/")] = {
+                    "ros__parameters": parameters_of(Remote(node, name, PARAMETER_CALL_TIMEOUT_S))}
+                break
+            except RuntimeError:
+                if time.monotonic() > deadline:
+                    raise
+    return parameters
 
 
 def _recorder_hears_everything(node) -> bool:
