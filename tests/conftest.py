@@ -7,6 +7,7 @@ import os
 import subprocess
 import tempfile
 import time
+from decimal import Decimal
 from pathlib import Path
 
 import pytest
@@ -169,3 +170,14 @@ def spin_until(executor, done, timeout_s: float = 120.0) -> bool:
     while not done() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.02)
     return done()
+
+
+def half_unit(printed: str) -> float:
+    """Half a unit of the last digit of a number as printed ("0.086530" -> 5e-7, "4.0e-5" -> 5e-7)."""
+    return 0.5 * 10.0 ** Decimal(printed).as_tuple().exponent
+
+
+def assert_printed(measured: float, printed: str, what: str = "") -> None:
+    """`measured` equals a figure the README or docs print, to its printed digits (half a unit of
+    the last digit, as "%.3g"-style rounding would print it)."""
+    assert abs(measured - float(printed)) <= half_unit(printed) * (1 + 1e-9), f"{what}: {measured!r} vs {printed}"

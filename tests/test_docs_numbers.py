@@ -57,23 +57,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_printed
 
 from fxtsmc_controller import theory
 from fxtsmc_controller.gains import Gains
 
 ROOT = Path(__file__).resolve().parents[1]
 MONTE_CARLO_DIR = ROOT / "docs" / "montecarlo"
-
-
-def half_digit(printed: str) -> float:
-    """Half a unit of the last digit of a number as printed ("0.086530" -> 5e-7)."""
-    decimals = len(printed.split(".")[1]) if "." in printed else 0
-    return 0.5 * 10.0 ** -decimals
-
-
-def assert_printed(value: float, printed: str, what: str = "") -> None:
-    """value rounds to the printed figure: |value − printed| ≤ half a unit of its last digit."""
-    assert abs(value - float(printed)) <= half_digit(printed) * (1 + 1e-9), f"{what}: {value!r} vs {printed}"
 
 
 def command_json(handler_argv: list[str]) -> dict:

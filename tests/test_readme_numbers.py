@@ -54,11 +54,11 @@ rk4 at 1e-5 s; about 2 to 40 min each) and the [2, 2.5] s windows at MaxStep 3e-
 and 1.5 million right-hand sides; the 3e-5 one was run once: e2 RMS 4.855e-6 rad, README 4.9e-6).
 """
 
-from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_printed, half_unit
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.robot_gains import controller_config
@@ -72,13 +72,6 @@ SMOOTH_RTOL = 0.005  # smooth figures against the golden values measured here
 SETTLING_ABS_10KHZ_S = 1e-3  # smooth at 10 kHz: 1e-15 rad moved none; a 2 % torque error moves 3.4 ms
 SETTLING_ABS_1KHZ_S = 4e-3  # at 1 kHz 1e-15 rad moved 0.344 -> 0.347 s; a 2 % torque error 27 ms
 AFTER_2_S = 2.0 - 1e-9
-
-
-def assert_printed(measured: float, printed: str) -> None:
-    """`measured` equals the README's `printed` figure to its printed digits (half a unit of the
-    last digit), as "%.3g"-style rounding would print it."""
-    half_unit = 0.5 * 10.0 ** Decimal(printed).as_tuple().exponent
-    assert abs(measured - float(printed)) <= half_unit * (1 + 1e-9), (measured, printed)
 
 
 def assert_golden(measured, golden, printed) -> None:
@@ -189,8 +182,7 @@ def test_comparison_laws_rmse_and_settling(session_tapes, scenario, law):
     else:
         assert_golden(m.rmse_position_rad, golden, printed)
         # smooth: the printed digits, plus one 1 ms sample
-        half_unit = 0.5 * 10.0 ** Decimal(settle_printed).as_tuple().exponent
-        assert m.settling_time_s == pytest.approx(float(settle_printed), abs=half_unit + 1e-3)
+        assert m.settling_time_s == pytest.approx(float(settle_printed), abs=half_unit(settle_printed) + 1e-3)
 
 
 @pytest.mark.parametrize("scenario, law", COMPARISON_CASES)
