@@ -1,8 +1,8 @@
 # Source this file (from the repository root or anywhere): `source env.sh`.
 # It activates the project's venv, sets what ROS 2 from wheels needs (the shared libraries of
 # the ROS wheels, so that their bootstrapper does not re-exec every Python process; the RMW;
-# localhost-only DDS), and sources the colcon workspace ros2_ws/install (AMENT_PREFIX_PATH,
-# PYTHONPATH, PATH). Where no `ros2` command exists, ours is put at the end of PATH.
+# DDS on the loopback only), and sources the colcon workspace ros2_ws/install
+# (AMENT_PREFIX_PATH, PYTHONPATH, PATH). Where no `ros2` command exists, ours is put at the end of PATH.
 _fxtsmc_root="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
 _fxtsmc_venv="${_fxtsmc_root}/.venv"
 _fxtsmc_install="${_fxtsmc_root}/ros2_ws/install"
@@ -21,6 +21,10 @@ case ":${LD_LIBRARY_PATH:-}:" in *":${_fxtsmc_venv}/lib:"*) ;; *)
 export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# Fast DDS on the loopback only (docs/reliability.md); FXTSMC_DDS=system before sourcing turns it off.
+if [ "${FXTSMC_DDS:-loopback}" != system ] && [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]; then
+    export FASTRTPS_DEFAULT_PROFILES_FILE="${_fxtsmc_install}/fxtsmc_msgs_py/lib/python3.12/site-packages/fxtsmc_msgs_py/fxtsmc_loopback.xml"
+fi
 COLCON_CURRENT_PREFIX="${_fxtsmc_install}" . "${_fxtsmc_install}/local_setup.sh"
 if ! command -v ros2 >/dev/null 2>&1; then
     export PATH="${PATH}:${_fxtsmc_install}/ros2cli-fallback"

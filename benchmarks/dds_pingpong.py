@@ -26,6 +26,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
 from fxtsmc_msgs_py import wire
+from fxtsmc_msgs_py.dds_transport import init_rclpy
 from fxtsmc_msgs_py.node_main import DEFAULT_EXECUTOR, EXECUTORS
 
 PING, PONG = "/fxtsmc_ping", "/fxtsmc_pong"
@@ -103,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--payload", choices=PAYLOADS, default=PAYLOADS[0],
                         help="serialized bytes (default, as the nodes) or rclpy message objects")
     args = parser.parse_args(argv)
-    rclpy.init()
+    init_rclpy()
     try:
         if args.role == "pong":
             return pong(args.executor, args.payload)

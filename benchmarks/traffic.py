@@ -24,6 +24,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py.dds_transport import init_rclpy
 
 JOINTS = ("joint1", "joint2", "joint3")
 TOPICS = {
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--timeout", type=float, default=60.0, help="wait for subscribers at most S seconds")
     args = parser.parse_args(argv)
-    rclpy.init()
+    init_rclpy()
     node = rclpy.create_node("fxtsmc_traffic")
     publishers = {topic: node.create_publisher(kind, topic, fx.STREAM_QOS) for topic, kind in TOPICS.items()}
     deadline = time.monotonic() + args.timeout

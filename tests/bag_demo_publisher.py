@@ -154,7 +154,9 @@ def publish(ticks: int, subscribers: int, match_timeout_s: float, sent_log: str 
     import rclpy
     from rclpy.duration import Duration
 
-    rclpy.init()
+    from fxtsmc_msgs_py.dds_transport import init_rclpy
+
+    init_rclpy()  # loopback-only, as the suite's nodes
     node = rclpy.create_node("bag_demo_publisher")
     publishers = {t: node.create_publisher(c, t, _qos(t)) for t, c in _classes().items()}
     deadline = time.monotonic() + match_timeout_s
@@ -188,7 +190,9 @@ def publish(ticks: int, subscribers: int, match_timeout_s: float, sent_log: str 
 def listen(count: int, timeout_s: float) -> int:
     import rclpy
 
-    rclpy.init()
+    from fxtsmc_msgs_py.dds_transport import init_rclpy
+
+    init_rclpy()  # loopback-only, as the suite's nodes
     node = rclpy.create_node("bag_demo_listener")
     heard = [0]
 

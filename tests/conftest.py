@@ -1,16 +1,16 @@
 """Shared fixtures. Processes started by tests keep DDS on this machine and get a ROS domain of
 their own, claimed with a file lock, so parallel test runs do not hear each other."""
 
-import fcntl
 import itertools
 import os
 import subprocess
-import tempfile
 import time
 from decimal import Decimal
 from pathlib import Path
 
 import pytest
+
+from fxtsmc_tools.domains import LOCK_FOLDER, lock_domain
 
 # Domains 0-101 map to UDP ports below Linux's ephemeral range (ROS 2's domain ID guide);
 # FXTSMC_TEST_DOMAINS=LO-HI sets another range (e.g. to leave room for a graph of your own), and
@@ -31,21 +31,16 @@ def fresh_domain_id() -> int:
     When this process holds every free one, it reuses its own oldest (whose test has ended)."""
     domains = _domain_range()
     start = int(os.environ.get("FXTSMC_TEST_DOMAIN_BASE", os.getpid())) + next(_domain_draws)
-    locks = Path(os.environ.get("FXTSMC_TEST_DOMAIN_LOCKS", Path(tempfile.gettempdir()) / "fxtsmc-test-domains"))
-    locks.mkdir(exist_ok=True)
+    locks = Path(os.environ.get("FXTSMC_TEST_DOMAIN_LOCKS", LOCK_FOLDER))  # `--domain auto` claims there too
     held = {domain for domain, _ in _held_domains}
     for k in range(len(domains)):
         domain = domains[(start + k) % len(domains)]
         if domain in held:
             continue
-        fd = os.open(locks / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            continue
-        _held_domains.append((domain, fd))
-        return domain
+        fd = lock_domain(domain, locks)
+        if fd is not None:
+            _held_domains.append((domain, fd))
+            return domain
     mine = [entry for entry in _held_domains if entry[0] in domains]
     if not mine:
         raise RuntimeError(f"every ROS domain in {domains} is held by other test runs")
@@ -153,6 +148,9 @@ def probe(ros_env):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from fxtsmc_msgs_py.dds_transport import configure_environment
+
+    configure_environment()  # this process's transport as the nodes' (loopback)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
     node = rclpy.create_node("fxtsmc_test_probe", context=context)

@@ -8,6 +8,8 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
+from fxtsmc_msgs_py.dds_transport import init_rclpy
+
 PUBLISH_RATE_HZ = 50.0
 
 
@@ -37,7 +39,7 @@ class DemoNode(Node):
 
 
 def main():
-    rclpy.init()
+    init_rclpy()  # loopback-only, as the suite's nodes
     node = DemoNode()
     try:
         rclpy.spin(node)

@@ -11,8 +11,12 @@ matched `min_subscribers` readers. Where the writer is in another process (the c
 diagnostics and commands, the trajectory's references), readiness is a first message: the
 probe sends inputs at stamps outside the test's until it hears an answer, then waits for the
 answer to the last one sent, so nothing of that warm-up is still in flight (one writer to one
-reader, reliable: delivered in order). Absence is read from the node's own counters (the
-controller's diagnostics count its commands) or from a later message that must come next.
+reader, reliable: delivered in order). The warm-up's stamps are later than the test's, so a
+node then needs a new reset epoch (the stamp rule, interface.StampRule) to take the test's
+stamps as a new run: the probe publishes one (waiting until the node has acknowledged it) where
+it plays the plant, and calls the plant's ~/reset where the plant runs. Absence is read from the
+node's own counters (the controller's diagnostics count its commands) or from a later message
+that must come next.
 Deadlines only bound a failure; the one fixed wait is the nodes' warning throttle (a second
 warning from the same line is logged only WARN_PERIOD_S after the first).
 """
@@ -30,7 +34,8 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from rclpy.duration import Duration
+from std_msgs.msg import Float64MultiArray, UInt32
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -38,6 +43,7 @@ from conftest import spin_until
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py import rclpy_internals as internals
 from fxtsmc_tools.closed_loop import run_closed_loop
 from fxtsmc_sim.scenarios import get_scenario
 
@@ -50,6 +56,7 @@ WARM_UP_NS = 1000 * 1_000_000_000  # warm-up stamps from 1000 s on: after every 
 WARN_PERIOD_S = 2.0  # the nodes' warning throttle (plant_node.WARN_PERIOD_S, controller_node.WARN_PERIOD_S)
 JOINTS = ("joint1", "joint2", "joint3")
 THEOREM_WARNING = "gains accepted, but outside Theorem 1: "  # controller_node._check_theorem
+EPOCH_HEARD = "the plant's reset epoch is "  # controller_node._on_epoch, trajectory_node._on_epoch
 PAPER_YAML = Path(__file__).resolve().parents[1] / "config" / "paper.yaml"
 
 
@@ -95,6 +102,14 @@ def warm_up(executor, publish, heard, timeout_s: float = DEADLINE_S) -> int:
     assert spin_until(executor, lambda: all(t_ns in stamps for stamps in heard()), timeout_s), (
         "the answer to the last warm-up input did not come")
     return t_ns
+
+
+def announce_epoch(executor, epoch_pub, epoch: int) -> None:
+    """The probe in the plant's place on its reset: publish `epoch` and wait until every node
+    reading it has acknowledged it (it is in their readers before any stamp that follows)."""
+    assert spin_until(executor, lambda: epoch_pub.get_subscription_count() >= 1, DEADLINE_S)
+    epoch_pub.publish(UInt32(data=epoch))
+    assert epoch_pub.wait_for_all_acked(Duration(seconds=DEADLINE_S)), f"epoch {epoch} not acknowledged"
 
 
 def log_lines(path: Path, text: str) -> list[str]:
@@ -156,6 +171,11 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path,
         # ... and the controller's diagnostics writer matched at the probe: a warm-up answer heard.
         # (The plant drops the warm-up commands: not started yet, or not the answer it waits for.)
         warm_up(executor, publish, lambda: [{ns for ns in diagnostics if ns >= WARM_UP_NS}])
+        # The warm-up went past t = 0: the run starts under a new epoch, which the controller
+        # acknowledges before state 0 once its reader has matched the plant's (it heard epoch 0).
+        wait_for_log(executor, tmp_path / "controller_node.log", EPOCH_HEARD + "0")
+        reset = call(executor, node.create_client(Trigger, "/fxtsmc_plant/reset"), Trigger.Request())
+        assert reset.success and reset.message.endswith("(epoch 1)"), reset.message
         call(executor, node.create_client(Trigger, "/fxtsmc_plant/start"), Trigger.Request())
         final_ns = fx.time_to_ns(DURATION_S)
         assert spin_until(executor, lambda: final_ns in states and final_ns in diagnostics, TIMEOUT_S), (
@@ -203,7 +223,9 @@ class ControllerDriver:
     """The probe in the plant's and the trajectory's place, for one controller process.
 
     `commands_before` is the controller's own command count after the warm-up (its diagnostics
-    count every command it sends); the warm-up's messages are not in `commands`/`diagnostics`."""
+    count every command it sends); the warm-up's messages are not in `commands`/`diagnostics`.
+    After the warm-up the probe announces reset epoch 1, as the plant's ~/reset does, so the
+    test's stamps (before the warm-up's) are a new run."""
 
     def __init__(self, node, executor, log: Path):
         self.executor, self.log, self.commands, self.diagnostics = executor, log, [], []
@@ -212,6 +234,7 @@ class ControllerDriver:
                                            (fx.TOPIC_DIAGNOSTICS, self.diagnostics))]
         self.state_pub = node.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.STREAM_QOS)
         self.reference_pub = node.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
+        self.epoch_pub = node.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
         assert spin_until(executor, lambda: self.state_pub.get_subscription_count()
                           and self.reference_pub.get_subscription_count()
                           and all(reader.get_publisher_count() for reader in readers), DEADLINE_S)
@@ -222,6 +245,7 @@ class ControllerDriver:
         self.commands_before = int(fx.decode_blocks(last)["commands"][0])
         self.commands.clear()
         self.diagnostics.clear()
+        announce_epoch(executor, self.epoch_pub, 1)
         self.set_client = node.create_client(SetParameters, "/fxtsmc_controller/set_parameters")
         self.get_client = node.create_client(GetParameters, "/fxtsmc_controller/get_parameters")
 
@@ -384,10 +408,22 @@ def test_controller_refuses_bad_joint_states_and_answers_good_ones(controller):
 
 def test_plant_refuses_bad_commands_and_resets(probe, ros_env, tmp_path):
     """A bad command while a non-zero torque is held: the step goes on with the torque held,
-    the plant counts and warns. A late answer is ignored (no step; the state is republished)."""
+    the plant counts and warns. A late answer is ignored (no step; the state is republished).
+    A reset is explicit: reset epoch 0 from the start, and ~/reset publishes epoch 1, which is in
+    every reader before the new run's state 0 comes (the probe looks, as a node that sees time
+    go back does)."""
     node, executor = probe
-    states = []
-    node.create_subscription(JointState, fx.TOPIC_JOINT_STATES, states.append, fx.STREAM_QOS)
+    states, epochs, epoch_of_state = [], [], []  # epoch_of_state: the newest epoch when each state came
+    epoch_sub = node.create_subscription(UInt32, fx.TOPIC_EPOCH, lambda m: epochs.append(m.data), fx.EPOCH_QOS)
+
+    def on_state(msg):
+        pending = internals.take_latest(epoch_sub)
+        if pending is not None:
+            epochs.append(pending.data)
+        states.append(msg)
+        epoch_of_state.append(epochs[-1] if epochs else None)
+
+    node.create_subscription(JointState, fx.TOPIC_JOINT_STATES, on_state, fx.STREAM_QOS)
     command_pub = node.create_publisher(Float64MultiArray, fx.TOPIC_COMMANDS, fx.STREAM_QOS)
     log = tmp_path / "plant_node.log"
     ms = 1_000_000
@@ -428,10 +464,15 @@ def test_plant_refuses_bad_commands_and_resets(probe, ros_env, tmp_path):
         assert "command refused (2 so far), torque held: command: expected shape (3,), got (2,)" in lines[1], lines
         command_pub.publish(fx.command_msg([-3.0, 0.5, 0.0], answers_ns=3 * ms))  # and a good one is taken
         assert list(state_at(4 * ms).effort) == [-3.0, 0.5, 0.0]
+        # The probe's epoch reader has matched the plant's writer (epoch 0 came): ~/reset waits for it.
+        assert spin_until(executor, lambda: epochs, DEADLINE_S) and epochs == [0]
+        first_run = len(states)
         reset = call(executor, node.create_client(Trigger, "/fxtsmc_plant/reset"), Trigger.Request())
-        assert reset.success
+        assert reset.success and reset.message == "paper68 reset to t = 0 (epoch 1)", reset.message
         assert spin_until(executor, lambda: fx.ns_from_stamp(states[-1].header.stamp) == 0, DEADLINE_S)
         assert list(states[-1].position) == get_scenario("paper68").q0.tolist()
+        new_run = next(k for k in range(first_run, len(states)) if fx.ns_from_stamp(states[k].header.stamp) == 0)
+        assert set(epoch_of_state[:first_run]) == {0} and set(epoch_of_state[new_run:]) == {1}, epoch_of_state
     finally:
         stop([process])
     assert len(log_lines(log, "command refused")) == 2
@@ -472,11 +513,12 @@ def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, r
 def test_trajectory_sends_the_next_reference_ahead_and_again_on_a_repeated_tick(probe, ros_env, tmp_path):
     """lead_s: each clock tick brings the reference one control period ahead (none past
     horizon_s); the tick's own reference only when it was not sent ahead (first tick, a
-    republished tick, a reset)."""
+    republished tick, a reset: a new epoch, announced by the probe as the plant does)."""
     node, executor = probe
     references = []
     node.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, references.append, fx.STREAM_QOS)
     clock_pub = node.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
+    epoch_pub = node.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
     process = start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
                     "-p", f"time_grid_hz:={RATE_HZ}", "-p", f"lead_s:={1.0 / RATE_HZ}", "-p", "horizon_s:=0.003")
     ms = 1_000_000
@@ -492,17 +534,20 @@ def test_trajectory_sends_the_next_reference_ahead_and_again_on_a_repeated_tick(
                 lambda: [{ns for ns in stamps(references) if ns >= WARM_UP_NS}])
         warm = len(references)
         assert all(ns >= WARM_UP_NS for ns in stamps(references)) and stamps(references) == sorted(stamps(references))
-        # tick -> the stamps it must bring, in order: back to 0 (as a first tick), next,
-        # republished, next, nothing ahead past horizon_s = 3 ms, reset, and a last tick whose
-        # answer shows that nothing unexpected came before it (one writer: delivered in order).
-        sequence = ((0, [0, ms]), (ms, [2 * ms]), (ms, [ms, 2 * ms]), (2 * ms, [3 * ms]), (3 * ms, []),
-                    (0, [0, ms]), (ms, [2 * ms]))
+        # (epoch announced first, tick) -> the stamps it must bring, in order: a new epoch and back
+        # to 0 (a first tick), next, republished, next, nothing ahead past horizon_s = 3 ms,
+        # reset, and a last tick whose answer shows that nothing unexpected came before it (one
+        # writer: delivered in order).
+        sequence = ((1, 0, [0, ms]), (None, ms, [2 * ms]), (None, ms, [ms, 2 * ms]), (None, 2 * ms, [3 * ms]),
+                    (None, 3 * ms, []), (2, 0, [0, ms]), (None, ms, [2 * ms]))
         expected = warm
-        for tick_ns, brings in sequence:
+        for epoch, tick_ns, brings in sequence:
+            if epoch is not None:
+                announce_epoch(executor, epoch_pub, epoch)
             clock_pub.publish(fx.clock_msg(tick_ns))
             expected += len(brings)
             assert spin_until(executor, lambda: len(references) >= expected, DEADLINE_S), tick_ns
-        assert stamps(references[warm:]) == [ns for _, brings in sequence for ns in brings]
+        assert stamps(references[warm:]) == [ns for _, _, brings in sequence for ns in brings]
         for msg in references:  # each the scenario's reference at its grid time, bit for bit
             t_ns = fx.ns_from_stamp(msg.header.stamp)
             sample = REFERENCE.sample(round(t_ns * RATE_HZ / 1e9) * (1.0 / RATE_HZ))

@@ -19,10 +19,11 @@ import time
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import SetParameters
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, UInt32
 from trajectory_msgs.msg import JointTrajectory
 
 from conftest import spin_until
@@ -250,7 +251,12 @@ def test_trajectory_node_applies_lead_and_horizon_and_refuses_the_rest(ros_env, 
                                     ("time_grid_hz", 10000.0, "Trying to set a read-only parameter: time_grid_hz")]:
             result = _set(node, executor, TRAJECTORY, name, value)
             assert not result.successful and reason in result.reason, result
-        # And the lead refused changed nothing: still 0.5 s ahead.
+        # And the lead refused changed nothing: still 0.5 s ahead. (Back to 4 s after 100 s: time
+        # goes back only under a new reset epoch, announced as the plant's ~/reset does.)
+        epoch = node.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
+        assert spin_until(executor, lambda: epoch.get_subscription_count() >= 1)
+        epoch.publish(UInt32(data=1))
+        assert epoch.wait_for_all_acked(Duration(seconds=DEADLINE_S))
         stamps.clear()
         tick(4_000_000_000, last_answer_ns=4_500_000_000)
         assert stamps == [4_000_000_000, 4_500_000_000]

@@ -25,10 +25,11 @@ NAME_PAIRS = (("fxtsmc", "explicit"), ("ntsm", "implicit"), ("boundary_layer_smc
 
 
 def rclpy_bytes_with_zero_padding(msg) -> bytes:
-    """rclpy's serialization of msg, its alignment padding (left unset by rclpy) zeroed."""
-    raw = bytearray(serialize_message(msg))
+    """rclpy's serialization of msg up to its last field, as a publish of msg sends it
+    (tests/test_bag_readers.py), its alignment padding (left unset by rclpy) zeroed."""
     padding, end = wire.cdr_padding(msg)
-    for offset in [*padding, *range(end, len(raw))]:
+    raw = bytearray(serialize_message(msg)[:end])
+    for offset in padding:
         raw[offset] = 0
     return bytes(raw)
 

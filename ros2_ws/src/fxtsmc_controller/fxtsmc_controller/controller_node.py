@@ -5,6 +5,15 @@ the law once and publishes exactly one command (labelled with the stamp it answe
 diagnostics message. The law is the `law` parameter (the paper's, or a comparison law with
 the exact model of arm3), its switching term sampled as `switching` says. New gains, law or
 variant are validated in the on-set callback and swapped in whole at the next control step.
+
+Stamps follow the loop's one rule (interface.StampRule), judged against the last state
+answered: a joint state or a reference stamped before t = 0, or older than that state while
+the plant's reset epoch is unchanged, is refused (bad_joint_states, bad_references; a throttled
+warning with the reason). The same stamp again is the plant republishing a state whose command
+was lost: the command sent for it goes out again, byte for byte, without running the law (it
+may hold state) and without diagnostics (`commands` counts it: commands sent, not states
+answered). A new epoch (the plant was reset) starts a new run: no stamp answered, no command
+kept, no pending state or reference, the law afresh.
 """
 
 from __future__ import annotations
@@ -16,7 +25,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, UInt32
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_controller.gains import Gains, theorem_violations
@@ -27,6 +36,7 @@ from fxtsmc_controller.parameters import (
 )
 from fxtsmc_controller.sampled_law import Switching
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py import rclpy_internals as internals
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_msgs_py.parameter_table import ParameterError, declare_table, integers_as_floats
@@ -67,6 +77,9 @@ class ControllerNode(Node):
         self._counters = dict(commands=0, bad_joint_states=0, bad_references=0, gain_updates=0)
         self._pending_state = None
         self._references = collections.OrderedDict()  # t_ns -> ReferenceMsgSample
+        self._stamps = fx.StampRule(take_epoch=self._take_epoch)  # over the states answered
+        self._answered = None  # (state, command bytes) last answered: sent again when republished
+        self._repeats = 0
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # publishers
@@ -77,6 +90,7 @@ class ControllerNode(Node):
         # subscriptions
         self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS, raw=True)
         self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS, raw=True)
+        self._epoch_sub = self.create_subscription(UInt32, fx.TOPIC_EPOCH, self._on_epoch, fx.EPOCH_QOS)
 
     def _build_law(self, gains, limit, law_choice):
         """The law for this node's joints (laws.law_for_robot: the exact model of a comparison
@@ -116,22 +130,76 @@ class ControllerNode(Node):
         self._next = (gains, limit, self._check_theorem(gains), law, built)
         return SetParametersResult(successful=True)
 
+    def _on_epoch(self, msg: UInt32) -> None:
+        if self._stamps.heard(msg.data):
+            self.get_logger().info(f"the plant's reset epoch is {msg.data}")
+
+    def _take_epoch(self) -> None:
+        """The newest reset epoch still pending on its topic, taken now (the stamp rule asks)."""
+        msg = internals.take_latest(self._epoch_sub)
+        if msg is not None:
+            self._on_epoch(msg)
+
+    def _new_run(self, t_ns: int) -> None:
+        """The plant was reset (StampRule NEW_RUN): nothing of the last run is kept."""
+        self._answered, self._pending_state = None, None
+        self._references.clear()
+        self._law = self._build_law(self._gains, self._torque_limit, self._law_choice)  # any memory afresh
+        self.get_logger().info(f"new run (reset epoch {self._stamps.run_epoch}) from t = {t_ns / 1e9:.9f} s")
+
+    def _refuse_state(self, reason: str) -> None:
+        self._counters["bad_joint_states"] += 1
+        self.get_logger().warning(f"joint state refused: {reason}", throttle_duration_sec=WARN_PERIOD_S)
+
+    def _refuse_reference(self, reason: str) -> None:
+        self._counters["bad_references"] += 1
+        self.get_logger().warning(f"reference refused: {reason}", throttle_duration_sec=WARN_PERIOD_S)
+
     def _on_joint_state(self, raw: bytes) -> None:
         try:
-            self._pending_state = wire.joint_state_from_bytes(raw, self._joints)
+            state = wire.joint_state_from_bytes(raw, self._joints)
         except ValueError as error:
-            self._counters["bad_joint_states"] += 1
-            self.get_logger().warning(f"joint state refused: {error}", throttle_duration_sec=WARN_PERIOD_S)
+            self._refuse_state(str(error))
             return
-        self._try_step()
+        verdict = self._stamps.verdict(state.t_ns)
+        if verdict in (fx.NEGATIVE, fx.OLDER):
+            self._refuse_state(self._stamps.reason(state.t_ns, verdict))
+        elif verdict == fx.REPEAT:
+            self._answer_again(state)
+        else:
+            if verdict == fx.NEW_RUN:
+                self._new_run(state.t_ns)
+            self._pending_state = state
+            self._try_step()
+
+    def _answer_again(self, state) -> None:
+        """The state last answered, republished: its command again, the same bytes."""
+        answered, command = self._answered
+        if not (np.array_equal(state.q, answered.q) and np.array_equal(state.q_dot, answered.q_dot)):
+            self._refuse_state(f"stamp {state.t_ns / 1e9:.9f} s is the last one answered, but its positions or "
+                               "velocities differ (a republished state is the same state)")
+            return
+        self._command_pub.publish(command)
+        self._counters["commands"] += 1
+        self._repeats += 1
+        self.get_logger().info(
+            f"the state at t = {state.t_ns / 1e9:.9f} s again (republished: its command was lost); the same "
+            f"command sent again ({self._repeats} so far)", throttle_duration_sec=WARN_PERIOD_S)
 
     def _on_reference(self, raw: bytes) -> None:
         try:
             reference = wire.reference_from_bytes(raw, self._joints)
         except ValueError as error:
-            self._counters["bad_references"] += 1
-            self.get_logger().warning(f"reference refused: {error}", throttle_duration_sec=WARN_PERIOD_S)
+            self._refuse_reference(str(error))
             return
+        verdict = self._stamps.verdict(reference.t_ns)
+        if verdict in (fx.NEGATIVE, fx.OLDER):
+            self._refuse_reference(self._stamps.reason(reference.t_ns, verdict))
+            return
+        if verdict == fx.REPEAT:
+            return  # the reference of the state answered last, sent again with a republished tick
+        if verdict == fx.NEW_RUN:
+            self._new_run(reference.t_ns)
         self._references[reference.t_ns] = reference
         while len(self._references) > REFERENCE_BUFFER:
             self._references.popitem(last=False)
@@ -158,7 +226,10 @@ class ControllerNode(Node):
             self.get_logger().error(f"non-finite torque {terms.tau.tolist()}; no command",
                                     throttle_duration_sec=WARN_PERIOD_S)
             return
-        self._command_pub.publish(wire.command_bytes(terms.tau, answers_ns=state.t_ns))
+        command = wire.command_bytes(terms.tau, answers_ns=state.t_ns)
+        self._command_pub.publish(command)
+        self._answered = (state, command)
+        self._stamps.handled(state.t_ns)
         self._counters["commands"] += 1
         self._diagnostics_pub.publish(wire.diagnostics_bytes(
             t=state.t_ns / 1e9, e=terms.e, e_dot=terms.e_dot, s=terms.s, tau=terms.tau, k=terms.k,

@@ -13,6 +13,8 @@ Topics (DESIGN §3):
   /clock                         rosgraph_msgs/Clock, published by the plant
   /perturbation                  std_msgs/Float64MultiArray in blocks: t (s), tau_p (N·m)
   /fxtsmc_controller/diagnostics std_msgs/Float64MultiArray in blocks (see DIAGNOSTIC_BLOCKS)
+  /fxtsmc_plant/epoch            std_msgs/UInt32: the plant's reset epoch, 0 at its start, + 1 at
+                                 every ~/reset (EPOCH_QOS; the stamp rule, StampRule, reads it)
 
 Blocks: a Float64MultiArray whose layout.dim are consecutive labelled blocks of `data`
 (dim[i].size entries each, dim[i].stride = dim[i].size), not the axes of one array. A block
@@ -43,6 +45,7 @@ TOPIC_REFERENCE = "/reference"
 TOPIC_CLOCK = "/clock"
 TOPIC_PERTURBATION = "/perturbation"
 TOPIC_DIAGNOSTICS = "/fxtsmc_controller/diagnostics"
+TOPIC_EPOCH = "/fxtsmc_plant/epoch"
 
 
 def _keep_last(depth: int) -> QoSProfile:
@@ -64,6 +67,10 @@ REFERENCE_DEPTH = 16
 STREAM_QOS = _keep_last(STREAM_DEPTH)
 LOOP_QOS = _keep_last(1)
 REFERENCE_QOS = _keep_last(REFERENCE_DEPTH)
+# EPOCH_QOS: the plant's reset epoch, its writer and every reader. Transient-local with depth 1:
+#   a reader that matches late still gets the current epoch.
+EPOCH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # The controller's diagnostics, in this order; n-joint blocks, scalars (size 1) and names.
 DIAGNOSTIC_BLOCKS = (
@@ -116,6 +123,78 @@ def ns_from_stamp(stamp: Time) -> int:
 
 def clock_msg(t_ns: int) -> Clock:
     return Clock(clock=stamp_from_ns(t_ns))
+
+
+# ---------------------------------------------------------------- stamps and the reset epoch
+
+# What a node does with a stamped message of the loop (StampRule.verdict)
+NEXT = "next"  # later than the last one handled, or the first of a run: handle it
+REPEAT = "repeat"  # the stamp last handled again (the plant republishing): the same answer again
+NEW_RUN = "new run"  # not later, and the plant's epoch changed: reset the run, then handle it
+OLDER = "older"  # older than the last one handled, the epoch unchanged: refused
+NEGATIVE = "negative"  # before t = 0: refused
+
+
+class StampRule:
+    """The one stamp rule of the nodes that take the loop's stamped messages (the controller:
+    /joint_states and /reference; the trajectory node: /clock), held per node:
+
+    - a stamp before t = 0 is refused (NEGATIVE);
+    - a stamp later than the last one handled, or the first of a run, is handled (NEXT);
+    - a stamp that is not later ends the run if the plant's reset epoch (TOPIC_EPOCH) is no
+      longer the run's (NEW_RUN); else the same stamp is the plant republishing a state whose
+      answer was lost (REPEAT), and an older one is refused (OLDER).
+
+    A reset is never guessed from time going back. The epoch is looked at only when time does
+    not advance, after taking whatever epoch message is still pending (`take_epoch()`: takes
+    the newest one the node's reader holds, if any, and gives it to `heard`), so the order in
+    which a node's callbacks run does not matter: the plant publishes a new epoch and waits
+    until every subscriber has acknowledged it before the first state of the new run. A node
+    that heard no epoch yet handles a run whose epoch is None; the first epoch it hears starts
+    a new run only at the next stamp that does not advance.
+    """
+
+    def __init__(self, take_epoch) -> None:
+        self._take_pending = take_epoch
+        self.epoch = None  # the plant's newest reset epoch heard
+        self.run_epoch = None  # the epoch of the run being handled
+        self.last_ns = None  # the stamp last handled in this run (None: none yet)
+
+    def heard(self, epoch: int) -> bool:
+        """An epoch message (from the node's subscription callback or `take_epoch`); True when
+        it is another epoch than the last one heard."""
+        new, self.epoch = epoch != self.epoch, epoch
+        return new
+
+    def verdict(self, t_ns: int) -> str:
+        """NEXT, REPEAT, NEW_RUN, OLDER or NEGATIVE for a message stamped t_ns. NEW_RUN has
+        already begun the new run (no stamp handled yet, the run's epoch the newest)."""
+        if t_ns < 0:
+            return NEGATIVE
+        if self.last_ns is None:
+            if self.run_epoch is None:  # a run's first message: its epoch is the one in force
+                self._take_pending()
+                self.run_epoch = self.epoch
+            return NEXT
+        if t_ns > self.last_ns:
+            return NEXT
+        self._take_pending()
+        if self.epoch != self.run_epoch:
+            self.run_epoch, self.last_ns = self.epoch, None
+            return NEW_RUN
+        return REPEAT if t_ns == self.last_ns else OLDER
+
+    def handled(self, t_ns: int) -> None:
+        """The message stamped t_ns was handled (answered, for the controller)."""
+        self.last_ns = t_ns
+
+    def reason(self, t_ns: int, verdict: str) -> str:
+        """Why a message stamped t_ns was refused (verdict NEGATIVE or OLDER), for a warning."""
+        if verdict == NEGATIVE:
+            return f"stamp {t_ns / 1e9:.9f} s is before t = 0"
+        epoch = "none heard" if self.run_epoch is None else self.run_epoch
+        return (f"stamp {t_ns / 1e9:.9f} s is older than the last one handled ({self.last_ns / 1e9:.9f} s), "
+                f"and the plant's reset epoch has not changed ({epoch})")
 
 
 # ---------------------------------------------------------------- helpers

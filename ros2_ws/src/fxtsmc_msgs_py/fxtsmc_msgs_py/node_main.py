@@ -1,5 +1,9 @@
 """The standard `main()` of the suite's nodes (the ros2/examples skeleton).
 
+SIGINT and SIGTERM stop a node cleanly, with exit code 0: it flushes its reliable publishers
+(bounded by FLUSH_TIMEOUT_S), destroys itself and shuts rclpy down; a second signal meanwhile
+is ignored.
+
 The nodes spin LoopExecutor (fxtsmc_msgs_py.loop_executor: rclpy's executor contract with a
 lighter spin). FXTSMC_EXECUTOR=single spins rclpy's SingleThreadedExecutor instead. (rclpy's
 C++ EventsExecutor lost loop messages in our lockstep run and is not offered: docs/performance.md.)
@@ -8,12 +12,18 @@ C++ EventsExecutor lost loop messages in our lockstep run and is not offered: do
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
+import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
+from fxtsmc_msgs_py.dds_transport import TransportError, init_rclpy
 from fxtsmc_msgs_py.loop_executor import LoopExecutor
 from fxtsmc_msgs_py.parameter_table import ParameterError
 
@@ -21,6 +31,7 @@ EXECUTORS = {"loop": LoopExecutor, "single": SingleThreadedExecutor}
 DEFAULT_EXECUTOR = "loop"
 SPIN_TIMEOUT_S = 0.1  # wall; how often the loop looks at rclpy.ok() when nothing happens
 EXIT_BAD_PARAMETER = 2  # a parameter refused at start-up (as a command-line usage error)
+FLUSH_TIMEOUT_S = 2.0  # wall; at stop, the longest wait for subscribers to acknowledge (a dead one)
 
 
 def make_executor():
@@ -31,31 +42,63 @@ def make_executor():
     return EXECUTORS[choice]()
 
 
+def stop_on_signals() -> threading.Event:
+    """An event set by SIGINT or SIGTERM, in place of rclpy's handlers: the process stops at its
+    next look, a second signal while it stops changes nothing (launch and a terminal may both
+    send one), and no KeyboardInterrupt can land inside an rclpy call."""
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    return stop
+
+
+def ignore_signals() -> None:
+    """SIGINT and SIGTERM ignored from now on: the process is on its way out."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
+
+
+def flush_publishers(node, timeout_s: float = FLUSH_TIMEOUT_S) -> bool:
+    """Wait until every matched subscriber has acknowledged what the node published (a recorder
+    that lags the loop takes the last messages before their writer goes); True if all did."""
+    deadline = time.monotonic() + timeout_s
+    acked = True
+    for publisher in node.publishers:
+        left = max(0.0, deadline - time.monotonic())
+        acked = publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+    return acked
+
+
 def spin_node(node_class, args=None) -> None:
-    """Create the node, spin it until Ctrl-C or SIGTERM, and shut down cleanly. A parameter
-    refused at start-up (ParameterError, or rclpy's own refusal while declaring) ends the
-    process with one line on stderr and exit code 2."""
-    rclpy.init(args=args)
+    """Create the node, spin it until SIGINT or SIGTERM, flush its publishers and shut down. A
+    parameter refused at start-up (ParameterError, or rclpy's own refusal while declaring), or a
+    bad FXTSMC_DDS, ends the process with one line on stderr and exit code 2."""
+    name = getattr(node_class, "NODE_NAME", node_class.__name__)
+    stop = stop_on_signals()
+    try:
+        init_rclpy(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except TransportError as error:
+        print(f"{name}: {error}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_PARAMETER) from None
     node = None
     refused = None
     try:
         node = node_class()
         executor = make_executor()
         executor.add_node(node)
-        while rclpy.ok():
+        while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (ParameterError, ParameterException) as error:
         refused = error
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGTERM shut the context down while spin() was building its wait set: a clean stop.
     finally:
         if node is not None:
+            if rclpy.ok():
+                flush_publishers(node)
             node.destroy_node()
         rclpy.try_shutdown()
+        ignore_signals()  # Python's exit would give them their default (death by signal) back
     if refused is not None:
-        print(f"{getattr(node_class, 'NODE_NAME', node_class.__name__)}: parameter refused: {refused}", file=sys.stderr)
+        print(f"{name}: parameter refused: {refused}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER)

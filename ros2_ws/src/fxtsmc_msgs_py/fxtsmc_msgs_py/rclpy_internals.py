@@ -1,4 +1,6 @@
-"""The rclpy internals `LoopExecutor` borrows: the one module that names them (STYLE item 12).
+"""The rclpy internals `LoopExecutor` and the nodes borrow: the one module that names them
+(STYLE item 12). The nodes take one: a message taken at a moment of their choosing
+(`take_latest`: the plant's reset epoch, read before a stamp is judged; interface.StampRule).
 
 Written against ros-rclpy 7.1.6 (Jazzy), the version pinned in constraints.txt;
 tests/test_borrowed_internals.py fails if the installed rclpy is another version or any name
@@ -68,6 +70,16 @@ def takes_message_info(subscription) -> bool:
 def take_message(subscription):
     """(message, MessageInfo dict) taken from the subscription's reader, or None if empty."""
     return subscription.handle.take_message(subscription.msg_type, subscription.raw)
+
+
+def take_latest(subscription):
+    """The newest message the subscription's reader holds, taken now without waiting (every
+    older one is taken too and dropped), or None if it holds none. The executor then finds none
+    of them; a subscription read this way keeps its callback for what comes later."""
+    latest = None
+    while (taken := take_message(subscription)) is not None:
+        latest = taken[0]
+    return latest
 
 
 def call_timer(timer) -> None:

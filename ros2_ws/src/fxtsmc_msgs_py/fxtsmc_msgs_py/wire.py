@@ -6,8 +6,8 @@ command's label length) has bytes that change from sample to sample only where i
 are. A `Template` lets rclpy serialize one such message with marker numbers, finds the markers,
 and from then on packs new numbers between the constant bytes (encode), or reads them out of a
 received message whose constant bytes are the template's (decode). The bytes are rclpy's own
-apart from the alignment padding, which rclpy leaves unset and a template zeroes
-(tests/test_wire.py). A received message of any other shape (other joint order, no effort,
+apart from the alignment padding, which rclpy leaves unset and a template zeroes, and end
+with the last field, as a publish of the message sends them (tests/test_wire.py). A received message of any other shape (other joint order, no effort,
 another layout) is decoded the general way: deserialize_message and interface.py.
 
 The encoders and decoders here check what interface.py checks (sizes, names, finite values)
@@ -78,8 +78,10 @@ class Template:
         padding = cdr_padding(message)
         if padding is None or not 0 <= len(raw) - padding[1] < 8:
             raise ValueError(f"template: the CDR layout of {type(message).__name__} is not understood")
-        # rmw_fastrtps sizes a message by its bound (an empty float64 sequence counted as
-        # aligned to 8), so a few unset bytes may follow the last field: padding too
+        # serialize_message sizes a message by its bound (rmw_fastrtps counts an empty float64
+        # sequence as aligned to 8), so up to 7 unset bytes may follow the last field. A publish
+        # of the message sends it without them, and so does a template (rosbags refuses them).
+        raw = raw[:padding[1]]
         starts = {}  # raw offset -> slot index
         for k, (slot, marker) in enumerate(zip(slots, markers)):
             needle = _marker_bytes(slot, marker)
@@ -87,7 +89,7 @@ class Template:
             if not needle or offset < 0 or raw.find(needle, offset + 1) >= 0:
                 raise ValueError(f"template: slot {slot} is not found exactly once")
             starts[offset] = k
-        pad = set(padding[0]) | set(range(padding[1], len(raw)))
+        pad = set(padding[0])
         # the message as items in byte order: constant bytes, padding runs and slots
         self._items, fmt, at, constant = [], "<", 0, bytearray()
         while at < len(raw):
@@ -141,10 +143,11 @@ class Template:
 
     def decode(self, raw: bytes) -> list | None:
         """The slot values (a stamp as ns, a float sequence as a tuple, a text as bytes) of a
-        message of this shape; None when `raw` is not one."""
-        if len(raw) != self.size:
+        message of this shape (serialize_message's bytes too, with what follows the last field);
+        None when `raw` is not one."""
+        if not 0 <= len(raw) - self.size < 8:
             return None
-        values = self._struct.unpack(raw)
+        values = self._struct.unpack_from(raw)
         if any(values[i] != constant for i, constant in self._constants):
             return None
         return [values[a] * _NS + values[a + 1] if slot == STAMP else

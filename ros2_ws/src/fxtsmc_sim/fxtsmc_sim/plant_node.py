@@ -15,7 +15,11 @@ mode "free": after the same handshake, physics on a wall-clock timer at the phys
   state by the graph's latency; the paper's stiff law tolerates about one control period.
 A refused command (wrong length, non-finite) is counted and warned about (throttled); the
 held torque stays (in lockstep, the step still advances). At `duration_s` the plant publishes
-its last state and stops. `~/reset` (std_srvs/Trigger) restarts the scenario from time 0.
+its last state and stops. `~/reset` (std_srvs/Trigger) restarts the scenario from time 0
+under a new reset epoch: the plant publishes epoch + 1 on /fxtsmc_plant/epoch and waits (at most
+EPOCH_ACK_TIMEOUT_S) until every subscriber has acknowledged it before the new run's first
+state, so a node that sees time go back finds the new epoch already in its reader
+(interface.StampRule). Epoch 0 goes out at start-up, acknowledged before state 0 likewise.
 With `autostart` false the handshake also waits for `~/start` (std_srvs/Trigger), so that a
 bring-up can first make sure its recorder hears every topic.
 Parameters: the table in fxtsmc_sim.node_parameters; `perturbation`, `watchdog_timeout_s`,
@@ -29,10 +33,11 @@ import time
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, UInt32
 from std_srvs.srv import Trigger
 
 from fxtsmc_msgs_py import interface as fx
@@ -46,6 +51,7 @@ from fxtsmc_sim.scenarios import get_scenario
 
 HANDSHAKE_PERIOD_S = 0.01  # wall; how often the plant checks matching and answer timeouts
 WARN_PERIOD_S = 2.0
+EPOCH_ACK_TIMEOUT_S = 5.0  # wall; the longest wait for every subscriber to acknowledge an epoch
 PERTURBATION_CHUNK_STEPS = 1000  # τ_p computed for this many plant steps at a time
 
 
@@ -84,10 +90,13 @@ class PlantNode(Node):
         self._published_at = 0.0  # wall time of that publication
         self._started = self._done = False
         self._last_command_at = -np.inf  # free mode watchdog, wall time
+        self._epoch = 0  # reset epoch: 0 at start-up, + 1 at every ~/reset
         # publishers
         self._clock_pub = self.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
         self._state_pub = self.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.STREAM_QOS)
         self._perturbation_pub = self.create_publisher(Float64MultiArray, fx.TOPIC_PERTURBATION, fx.STREAM_QOS)
+        self._epoch_pub = self.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
+        self._epoch_pub.publish(UInt32(data=self._epoch))
         # subscriptions and services
         self._command_sub = self.create_subscription(
             Float64MultiArray, fx.TOPIC_COMMANDS, self._on_command, fx.LOOP_QOS, raw=True)
@@ -125,6 +134,15 @@ class PlantNode(Node):
         self._perturbation_pub.publish(
             wire.perturbation_bytes(np.zeros(self._plant.n_joints) if tau_p is None else tau_p, t_ns))
 
+    def _epoch_acknowledged(self) -> None:
+        """Wait until every subscriber of the epoch has acknowledged the current epoch (it is in
+        their readers), so that it precedes the run's first state there; warn after
+        EPOCH_ACK_TIMEOUT_S (a subscriber that died) and go on."""
+        if not self._epoch_pub.wait_for_all_acked(Duration(seconds=EPOCH_ACK_TIMEOUT_S)):
+            self.get_logger().warning(
+                f"reset epoch {self._epoch} not acknowledged by every subscriber within {EPOCH_ACK_TIMEOUT_S:g} s; "
+                "going on")
+
     def _step(self) -> None:
         """One physics step with the held torque and τ_p(t)."""
         self._plant.step(self._perturbation())
@@ -153,6 +171,7 @@ class PlantNode(Node):
             if (self._start_requested and self._state_pub.get_subscription_count() >= self._min_subscribers
                     and self._command_sub.get_publisher_count()):
                 self._started = True
+                self._epoch_acknowledged()
                 self._publish_state()
                 if self._mode == "free":
                     self._physics_timer = self.create_timer(self._physics_period_s, self._on_physics_timer)
@@ -228,9 +247,12 @@ class PlantNode(Node):
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
         self._done, self._last_command_at, self._ticks = False, -np.inf, 0
+        self._epoch += 1  # explicit: the other nodes never guess a reset from time going back
+        self._epoch_pub.publish(UInt32(data=self._epoch))
+        self._epoch_acknowledged()
         if self._started:
             self._publish_state()
-        response.success, response.message = True, f"{self._scenario.name} reset to t = 0"
+        response.success, response.message = True, f"{self._scenario.name} reset to t = 0 (epoch {self._epoch})"
         return response
 
     def destroy_node(self) -> None:

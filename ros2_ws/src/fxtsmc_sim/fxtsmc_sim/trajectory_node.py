@@ -11,8 +11,11 @@ the reference is bit-identical to the in-process loop's `reference.sample(plant.
 With `lead_s` > 0 (bring-up sets one control period) each tick t also publishes the reference
 at t + lead_s, so the controller holds the next state's reference before that state exists and
 a lockstep step waits on two hops (plant -> controller -> plant), not three. The reference at t
-itself goes out only when it was not sent ahead: on the first tick, after a reset (time went
-back), when the clock ran past the lead, and again whenever the plant republishes a tick.
+itself goes out only when it was not sent ahead: on the first tick, on the first tick after a
+reset, when the clock ran past the lead, and again whenever the plant republishes a tick.
+Ticks follow the one stamp rule of the loop (interface.StampRule): a tick before t = 0, or
+older than the last one without a new reset epoch from the plant, is refused (counted,
+warned); a reset is the plant's epoch changing, never guessed from time going back.
 With `horizon_s` > 0 (bring-up sets the run's duration) nothing is sent ahead past it, so a
 run's bag holds exactly one reference per state.
 Parameters: the table in fxtsmc_sim.node_parameters; `lead_s` and `horizon_s` set at run time
@@ -25,14 +28,18 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import UInt32
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py import rclpy_internals as internals
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, declare_table, integers_as_floats
 from fxtsmc_sim.node_parameters import TRAJECTORY_PARAMETERS, horizon_ns
 from fxtsmc_sim.scenarios import get_scenario
+
+WARN_PERIOD_S = 2.0
 
 
 def sample_time_s(t_ns: int, time_grid_hz: float) -> float:
@@ -58,13 +65,17 @@ class TrajectoryNode(Node):
         self._horizon_ns = horizon_ns(self._horizon_s, self._lead_ns)
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(TRAJECTORY_PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._last_tick_ns = self._ahead_ns = None  # the last clock tick; the last stamp sent ahead
+        # the last clock tick handled and the plant's reset epoch (the stamp rule); the last stamp sent ahead
+        self._ticks = fx.StampRule(take_epoch=self._take_epoch)
+        self._ahead_ns = None
+        self._refused_ticks = 0
         self._joints = scenario.robot.joint_names
         self._reference = scenario.reference
         # publishers
         self._reference_pub = self.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
         # subscriptions
         self.create_subscription(Clock, fx.TOPIC_CLOCK, self._on_clock, fx.LOOP_QOS, raw=True)
+        self._epoch_sub = self.create_subscription(UInt32, fx.TOPIC_EPOCH, self._on_epoch, fx.EPOCH_QOS)
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Validate, then apply from the next clock tick (scenario and time_grid_hz are
@@ -78,10 +89,29 @@ class TrajectoryNode(Node):
         self._horizon_ns = horizon_ns(self._horizon_s, self._lead_ns)
         return SetParametersResult(successful=True)
 
+    def _on_epoch(self, msg: UInt32) -> None:
+        if self._ticks.heard(msg.data):
+            self.get_logger().info(f"the plant's reset epoch is {msg.data}")
+
+    def _take_epoch(self) -> None:
+        """The newest reset epoch still pending on its topic, taken now (the stamp rule asks)."""
+        msg = internals.take_latest(self._epoch_sub)
+        if msg is not None:
+            self._on_epoch(msg)
+
     def _on_clock(self, raw: bytes) -> None:
         t_ns = wire.clock_ns(raw)
-        repeated = self._last_tick_ns is not None and t_ns <= self._last_tick_ns  # republished or reset
-        if repeated or self._ahead_ns != t_ns:
+        verdict = self._ticks.verdict(t_ns)
+        if verdict in (fx.NEGATIVE, fx.OLDER):
+            self._refused_ticks += 1
+            self.get_logger().warning(
+                f"clock tick refused ({self._refused_ticks} so far): {self._ticks.reason(t_ns, verdict)}",
+                throttle_duration_sec=WARN_PERIOD_S)
+            return
+        if verdict == fx.NEW_RUN:  # the plant was reset: a first tick again
+            self._ahead_ns = None
+            self.get_logger().info(f"new run (reset epoch {self._ticks.run_epoch}) from t = {t_ns / 1e9:.9f} s")
+        if verdict == fx.REPEAT or self._ahead_ns != t_ns:  # the plant republished it, or not sent ahead
             self._publish(t_ns)
         if self._lead_ns:  # the stamp the plant will give that time (its grid, when it has one)
             ahead_ns = t_ns + self._lead_ns
@@ -90,7 +120,7 @@ class TrajectoryNode(Node):
             if self._horizon_ns is None or ahead_ns <= self._horizon_ns:
                 self._ahead_ns = ahead_ns
                 self._publish(ahead_ns)
-        self._last_tick_ns = t_ns
+        self._ticks.handled(t_ns)
 
     def _publish(self, t_ns: int) -> None:
         sample = self._reference.sample(sample_time_s(t_ns, self._time_grid_hz))

@@ -69,10 +69,12 @@ def node_commands(plan: BringupPlan, params_file: Path) -> list[tuple[str, list[
 
 RECORDED_TOPICS = (  # every topic of the graph
     "/joint_states", "/reference", "/effort_controller/commands", "/fxtsmc_controller/diagnostics",
-    "/perturbation", "/clock", "/parameter_events",
+    "/perturbation", "/clock", "/fxtsmc_plant/epoch", "/parameter_events",
 )
+LOOP_TOPICS = RECORDED_TOPICS[:-1]  # each published by exactly one node of the graph
 RECORDER_NODE = "rosbag2_recorder"
-RECORDER_DRAIN_S = 1.0  # after the nodes stop, time for the recorder to take what is in flight
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint whose node is not yet discovered
+DISCOVERY_WINDOW_S = 3.0  # wall: time to hear a graph already running in the domain (measured: < 2.3 s)
 PARAMETER_NODES = ("/fxtsmc_controller", "/fxtsmc_plant", "/fxtsmc_trajectory")
 
 
@@ -131,6 +133,28 @@ def _parameters_in_force(node, names: tuple[str, ...]) -> dict:
     return parameters
 
 
+def _another_graph(node, own_publishers: int) -> list[str]:
+    """What shows another graph in this domain: a node of ours by name (names must be unique in
+    a domain), or a loop topic with more than `own_publishers` publishers. Subscribers (a
+    `ros2 topic echo`, a recorder) are welcome."""
+    ours = {name.lstrip("/") for name in PARAMETER_NODES}
+    nodes = sorted({f"/{name}" for name, _ in node.get_node_names_and_namespaces() if name in ours})
+    found = [f"nodes {', '.join(nodes)}"] if nodes and own_publishers == 0 else []
+    for topic in LOOP_TOPICS:
+        publishers = node.get_publishers_info_by_topic(topic)
+        if len(publishers) > own_publishers:
+            names = sorted({"a node not yet known by name" if p.node_name == UNKNOWN_NODE_NAME
+                            else f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers})
+            found.append(f"{topic} (published by {', '.join(names)})")
+    return found
+
+
+def _refuse_a_second_graph(found: list[str]) -> None:
+    if found:
+        raise RuntimeError(f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')} has another graph: "
+                           f"{'; '.join(found)}; stop it, or run in a domain of its own (--domain auto)")
+
+
 def _recorder_hears_everything(node) -> bool:
     return all(any(info.node_name == RECORDER_NODE for info in node.get_subscriptions_info_by_topic(topic))
                for topic in RECORDED_TOPICS)
@@ -146,14 +170,17 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
 
     from fxtsmc_msgs_py import interface as fx
     from fxtsmc_msgs_py import wire
+    from fxtsmc_msgs_py.dds_transport import PROFILES_VARIABLE, SWITCH, init_rclpy
     from fxtsmc_msgs_py.loop_executor import watcher_executor
     from fxtsmc_sim.metrics import MetricsAccumulator
     from fxtsmc_sim.scenarios import get_scenario
+    from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
     from fxtsmc_tools.processes import ProcessGroup
 
     env = dict(os.environ if env is None else env)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID") if k in env})
+    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", SWITCH, PROFILES_VARIABLE)
+                       if k in env})
     accumulator = MetricsAccumulator(get_scenario(plan.scenario).robot.n_joints)
     state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}, "names": {}}
     horizon_ns = fx.time_to_ns(plan.duration_s - 0.5 / plan.physics_rate_hz)
@@ -174,7 +201,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         state["steps"] += 1
         state["t"] = float(blocks["t"][0])
 
-    rclpy.init()
+    others_here = participants_in_domain(int(os.environ.get("ROS_DOMAIN_ID", "0")), MAX_PARTICIPANTS)
+    init_rclpy()
     node = Node("fxtsmc_bringup")
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS, raw=True)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
@@ -186,6 +214,13 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     group = ProcessGroup(env)
     parameters = subscribers = None
     try:
+        # No node of ours starts where another graph runs: its controller would answer that plant.
+        # The participants already in the domain (each has a node) are heard first, or the window
+        # passes.
+        while (len(node.get_node_names_and_namespaces()) <= others_here and not _another_graph(node, 0)
+               and time.monotonic() - started_at < DISCOVERY_WINDOW_S):
+            executor.spin_once(timeout_sec=0.02)
+        _refuse_a_second_graph(_another_graph(node, 0))
         if plan.bag_dir is not None:  # its log goes into the bag folder once it has finished
             recorder_log = tempfile.TemporaryFile()
             group.start("recorder", recorder_command(plan.bag_dir), stdout=recorder_log, stderr=recorder_log)
@@ -204,6 +239,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         settle_until = time.monotonic() + SETTLE_S
         while time.monotonic() < settle_until:
             executor.spin_once(timeout_sec=0.05)
+        _refuse_a_second_graph(_another_graph(node, 1))  # one started with this one
         # Who listens to each topic of the graph (this monitor and a recorder included): every
         # topic carries one message per step, so their sum is the DDS deliveries per step.
         subscribers = {topic: node.count_subscribers(topic) for topic in RECORDED_TOPICS}
@@ -220,6 +256,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
             dead = group.exited()
             if dead:
                 raise RuntimeError(", ".join(f"{c.name} exited with {c.returncode}" for c in dead))
+            if any(node.count_publishers(topic) > 1 for topic in LOOP_TOPICS):
+                _refuse_a_second_graph(_another_graph(node, 1))  # one that joined
             if checked_at - state["last_at"] > STALL_TIMEOUT_S:
                 raise RuntimeError(f"no progress for {STALL_TIMEOUT_S:g} s at t = {state['t']:.4f} s")
         progress.show(state["t"], state["steps"], final=True)
@@ -232,9 +270,10 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
             exit_code, failure = INTERRUPTED_EXIT, "interrupted"  # cast error): an interruption
     finally:
         wall, running = time.monotonic() - started_at, time.monotonic() - running_since
+        # The nodes stop first: each waits until the recorder has acknowledged what it published,
+        # and the recorder takes what it holds before it closes the bag.
         codes = group.stop([name for name, _ in node_commands(plan, Path())])
         if plan.bag_dir is not None:
-            time.sleep(RECORDER_DRAIN_S)
             codes.update(group.stop(["recorder"]))
         node.destroy_node()
         rclpy.try_shutdown()

@@ -24,6 +24,16 @@ import sys
 import time
 from pathlib import Path
 
+# Exit codes of every fxtsmc command (the README's table); bring-up adds FAILED_NODE_EXIT (3)
+# and every command INTERRUPTED_EXIT (130), both in fxtsmc_tools.bringup.
+EXIT_FAILURE = 1  # the work failed: a file not written, a solver stalled, out of memory
+EXIT_USAGE = 2  # a refused argument, before any work (argparse's own code)
+
+MAX_DURATION_S = 3600.0  # an hour of simulated time: the longest run any command takes
+MAX_PHYSICS_STEPS = int(MAX_DURATION_S * 10_000)  # that hour at the paper's physics rate, 10 kHz
+MAX_ROBOT_SAMPLES = 5_000_000  # `fxtsmc robot`: about 2.3 GB and 25 s for arm3, 10 min for iiwa7
+RHS_EVALS_PER_STEP = {"rk4": 4, "rk45": 6}  # rk4's stages; Dormand-Prince's 7 less the reused one
+
 
 def positive_number(text: str) -> float:
     try:
@@ -35,19 +45,121 @@ def positive_number(text: str) -> float:
     return value
 
 
-def _scenario_and_duration(args: argparse.Namespace, parser: argparse.ArgumentParser):
-    """The scenario and horizon of a run, the rates checked; argparse's error otherwise."""
+def run_duration(text: str) -> float:
+    """An argparse type: simulated seconds, positive, at most MAX_DURATION_S."""
+    value = positive_number(text)
+    if value > MAX_DURATION_S:
+        raise argparse.ArgumentTypeError(f"at most {MAX_DURATION_S:g} s, the longest run any command takes "
+                                         f"(an hour of simulated time), got {text!r}")
+    return value
+
+
+def whole_number(minimum: int, maximum: int | None = None, why: str = ""):
+    """An argparse type: a whole number in [minimum, maximum]; `why` says where the maximum comes from."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {text!r}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"at most {maximum} ({why}), got {text!r}")
+        return value
+    return parse
+
+
+def folder_problem(path: Path) -> str | None:
+    """Why `path` cannot be, or become, a folder to write into; None if it can. A folder that
+    does not exist yet is tried: its first missing ancestor is made and removed again."""
+    if path.exists():
+        if not path.is_dir():
+            return f"{path} exists and is not a directory"
+        return None if os.access(path, os.W_OK | os.X_OK) else f"{path} is not writable"
+    missing = path.absolute()
+    while not missing.parent.exists():
+        missing = missing.parent
+    try:
+        missing.mkdir()
+        missing.rmdir()
+    except OSError as error:
+        where = "" if missing == path.absolute() else f"{missing}: "
+        return f"{path} cannot be created: {where}{error.strerror}"
+    return None
+
+
+def output_folder(text: str) -> Path:
+    """An argparse type: a folder that exists or can be created, and can be written into."""
+    problem = "expected a folder, got an empty string" if not text else folder_problem(Path(text))
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return Path(text)
+
+
+def _missed_metric_window(duration_s: float, control_rate_hz: float) -> str | None:
+    """The error of the metrics (fxtsmc_sim.metrics) on the tape's sample times t_k = k / f,
+    k < round(duration · f), tried on the samples at each window's start; None if they cover it."""
+    import numpy as np
+
+    from fxtsmc_sim.metrics import RMSE_WINDOW_S, START_WINDOW_S, STEADY_WINDOW_S, MetricsAccumulator
+
+    last = round(duration_s * control_rate_hz) - 1  # the tape's last sample
+    if last < 0:
+        return "no sample at all"
+    windows = (RMSE_WINDOW_S, START_WINDOW_S, STEADY_WINDOW_S)
+    # The first sample at or after a window's start is one of these two.
+    candidates = {min(math.floor(start * control_rate_hz) + k, last) for start, _ in windows for k in (0, 1)}
+    t = np.array(sorted(candidates)) / control_rate_hz
+    accumulator, zeros = MetricsAccumulator(1), np.zeros((t.size, 1))
+    accumulator.add(t, zeros, zeros, zeros)
+    try:
+        accumulator.result()
+    except ValueError as error:
+        return str(error)
+    return None
+
+
+def run_problem(n_joints: int, duration_s: float, control_rate_hz: float, physics_rate_hz: float, *,
+                in_process: bool = True) -> str | None:
+    """Why a run cannot be made: rates that do not fit, too few or too many steps, or (in
+    process) more memory than closed_loop.MEMORY_BUDGET_BYTES; None if it can."""
+    from fxtsmc_sim.metrics import STEADY_WINDOW_S
     from fxtsmc_sim.plant import physics_steps_per_control_step
-    from fxtsmc_sim.scenarios import get_scenario
 
     try:
-        physics_steps_per_control_step(args.control_rate, args.physics_rate)
+        physics_steps_per_control_step(control_rate_hz, physics_rate_hz)
     except ValueError as error:
-        parser.error(str(error))
+        return str(error)
+    if duration_s < STEADY_WINDOW_S[1]:
+        return f"--duration must be at least {STEADY_WINDOW_S[1]:g} s to cover the metric windows, got {duration_s:g}"
+    if duration_s * physics_rate_hz > MAX_PHYSICS_STEPS:
+        return (f"{duration_s:g} s at --physics-rate {physics_rate_hz:g} Hz is {duration_s * physics_rate_hz:.3g} "
+                f"physics steps, more than {MAX_PHYSICS_STEPS:.3g} (an hour at the paper's 10 kHz); at this rate "
+                f"at most {MAX_PHYSICS_STEPS / physics_rate_hz:.4g} s")
+    missed = _missed_metric_window(duration_s, control_rate_hz)
+    if missed:
+        return (f"--control-rate {control_rate_hz:g} Hz for {duration_s:g} s: {missed}; a faster rate or a "
+                f"longer --duration covers it")
+    if in_process:
+        from fxtsmc_tools.closed_loop import RunTooLarge, check_memory
+
+        try:
+            check_memory(n_joints, duration_s, control_rate_hz, physics_rate_hz)
+        except RunTooLarge as error:
+            return str(error)
+    return None
+
+
+def _scenario_and_duration(args: argparse.Namespace, parser: argparse.ArgumentParser, *, in_process: bool = True):
+    """The scenario and horizon of a run, checked by run_problem; argparse's error otherwise."""
+    from fxtsmc_sim.scenarios import get_scenario
+
     scenario = get_scenario(args.scenario)
     duration = scenario.duration_s if args.duration is None else args.duration
-    if duration < 9.6:
-        parser.error(f"--duration must be at least 9.6 s to cover the metric windows, got {duration:g}")
+    problem = run_problem(scenario.robot.n_joints, duration, args.control_rate, args.physics_rate,
+                          in_process=in_process)
+    if problem:
+        parser.error(problem)
     return scenario, duration
 
 
@@ -58,7 +170,7 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     from fxtsmc_tools.tables import metrics_table
 
-    scenario, duration = _scenario_and_duration(args, parser)
+    scenario, duration = _scenario_and_duration(args, parser, in_process=not args.continuous)
     if args.continuous:
         if (args.law, args.switching) != ("fxtsmc", "explicit"):
             parser.error("--continuous evaluates the paper's law as printed; it takes no --law or --switching")
@@ -110,6 +222,18 @@ def _simulate_continuous(args, parser, scenario, duration) -> int:
                                 zero_crossing=args.zero_crossing, sample_rate_hz=args.control_rate)
     except ValueError as error:
         parser.error(str(error))
+    from fxtsmc_tools.closed_loop import RunTooLarge, check_memory
+
+    try:
+        check_memory(scenario.robot.n_joints, duration, args.control_rate)
+    except RunTooLarge as error:
+        parser.error(str(error))
+    evaluations = duration / args.max_step * RHS_EVALS_PER_STEP[args.solver]  # at least: no step is longer
+    if evaluations > options.max_rhs_evals:
+        parser.error(f"--max-step {args.max_step:g} s for {duration:g} s takes at least {evaluations:.3g} "
+                     f"right-hand-side evaluations with {args.solver}, more than the solver's budget of "
+                     f"{options.max_rhs_evals:.3g}; at this step at most "
+                     f"{options.max_rhs_evals / RHS_EVALS_PER_STEP[args.solver] * args.max_step:.4g} s")
     try:
         tape, stats = run_continuous(scenario=scenario, options=options, duration_s=duration)
     except SolverStalled as error:
@@ -129,14 +253,41 @@ def _simulate_continuous(args, parser, scenario, duration) -> int:
     return 0
 
 
+def domain_argument(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        domain = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a ROS domain ID (0-232) or auto, got {text!r}") from None
+    if not 0 <= domain <= 232:
+        raise argparse.ArgumentTypeError(f"a ROS domain ID is 0-232, got {domain}")
+    return domain
+
+
+def _join_domain(choice: int | str) -> int:
+    """Set ROS_DOMAIN_ID for this process and the nodes it starts; the domain, printed."""
+    from fxtsmc_tools.domains import claim_free_domain
+
+    domain = claim_free_domain() if choice == "auto" else choice
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    print(f"fxtsmc bringup: ROS_DOMAIN_ID={domain} (export ROS_DOMAIN_ID={domain} to join it)",
+          file=sys.stderr, flush=True)
+    return domain
+
+
 def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from fxtsmc_tools.bringup import BringupPlan, default_bag_dir, run_bringup
     from fxtsmc_tools.tables import metrics_table
 
-    scenario, duration = _scenario_and_duration(args, parser)
+    scenario, duration = _scenario_and_duration(args, parser, in_process=False)  # the graph holds no tape
     bag_dir = None if args.no_record else (args.output or default_bag_dir(scenario.name))
     if bag_dir is not None and bag_dir.exists():
         parser.error(f"--output {bag_dir} exists already; rosbag2 does not overwrite a bag")
+    for option, folder in (("--output", bag_dir), ("--plots", args.plots and Path(args.plots))):
+        problem = folder and folder_problem(folder)  # before the graph starts, not after the run
+        if problem:
+            parser.error(f"{option}: {problem}")
     if args.boundary_width is not None or args.inertia_bound is not None:
         parser.error("--boundary-width and --inertia-bound are for simulate; through the graph, set the "
                      "controller's parameters (ros2 param set /fxtsmc_controller boundary_width ...)")
@@ -144,6 +295,12 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     plan = BringupPlan(scenario=scenario.name, mode=args.mode, duration_s=duration,
                        control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate, bag_dir=bag_dir,
                        law=args.law, switching=args.switching)
+    if args.domain is not None:
+        try:
+            _join_domain(args.domain)
+        except RuntimeError as error:
+            print(f"fxtsmc bringup: {error}", file=sys.stderr)
+            return 1
     code, result = run_bringup(plan)
     if code == 0 and bag_dir is not None and args.plots is not None:
         from fxtsmc_tools.report import ReportError, analyse_bag
@@ -211,9 +368,11 @@ def _switching(args: argparse.Namespace, scenario, parser: argparse.ArgumentPars
     bound = controller_config(scenario.robot.name).inertia_bound if args.inertia_bound is None else args.inertia_bound
     options = {} if args.boundary_width is None else {"boundary_width": args.boundary_width}
     try:
-        return Switching(args.switching, period_s=1.0 / args.control_rate, inertia_bound=bound, **options)
+        switching = Switching(args.switching, period_s=1.0 / args.control_rate, inertia_bound=bound, **options)
+        switching.sampler(scenario.robot.n_joints)  # its checks against the robot, before the run
     except ValueError as error:
         parser.error(str(error))
+    return switching
 
 
 def _number_list(text: str) -> tuple[float, ...]:
@@ -228,14 +387,21 @@ def add_rate_arguments(command: argparse.ArgumentParser, control_rate_hz: float 
     command.add_argument("--control-rate", type=positive_number, default=control_rate_hz, metavar="HZ",
                          help=f"law sampling rate; the torque is held in between (default {control_rate_hz:g})")
     command.add_argument("--physics-rate", type=positive_number, default=10000.0, metavar="HZ",
-                         help="PyBullet step rate, a whole multiple of the control rate (default 10000)")
+                         help="PyBullet step rate, a whole multiple of the control rate (default 10000); "
+                              f"a run takes at most {MAX_PHYSICS_STEPS:.3g} physics steps")
+
+
+def add_duration_argument(command: argparse.ArgumentParser, what: str = "simulated time") -> None:
+    """--duration S, with the limits of run_problem in its help."""
+    command.add_argument("--duration", type=run_duration, default=None, metavar="S",
+                         help=f"{what} (default: the scenario's, 10 s); at most {MAX_DURATION_S:g} s, "
+                              f"{MAX_PHYSICS_STEPS:.3g} physics steps and, in process, what fits the memory budget")
 
 
 def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
     command.add_argument("--scenario", required=True, choices=sorted(scenarios))
     add_rate_arguments(command)
-    command.add_argument("--duration", type=positive_number, default=None, metavar="S",
-                         help="simulated time (default: the scenario's, 10 s)")
+    add_duration_argument(command)
     command.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     from fxtsmc_controller.laws import LAW_NAMES
     from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS
@@ -256,8 +422,6 @@ def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from fxtsmc_robots.arm3 import ARM3, Arm3Model, sample_property_bounds
 
     samples = args.samples if args.samples is not None else (200_000 if args.robot == "arm3" else 20_000)
-    if samples < 1:
-        parser.error(f"--samples must be at least 1, got {samples}")
     if args.robot == "iiwa7":
         return _robot_iiwa7(args, samples)
     bounds = sample_property_bounds(Arm3Model(ARM3), n_samples=samples, seed=args.seed)
@@ -330,6 +494,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_arguments(bringup, SCENARIOS)
     bringup.add_argument("--mode", choices=("lockstep", "free"), default="lockstep",
                          help="plant stepping: lockstep (default, deterministic) or free-running")
+    bringup.add_argument("--domain", type=domain_argument, metavar="ID|auto",
+                         help="the ROS_DOMAIN_ID to run in (default: the environment's); auto: one no "
+                              "participant on this host uses, printed so that ros2 commands can join it")
     bringup.add_argument("--no-record", action="store_true", help="do not record a bag")
     bringup.add_argument("--output", "-o", type=Path, metavar="DIR",
                          help="bag folder (default bags/<scenario>-<UTC timestamp>)")
@@ -348,9 +515,10 @@ def build_parser() -> argparse.ArgumentParser:
     robot = commands.add_parser("robot", help="a robot's parameters and sampled model bounds (arm3, iiwa7)")
     robot.add_argument("--robot", choices=("arm3", "iiwa7"), default="arm3",
                        help="which robot (default arm3)")
-    robot.add_argument("--samples", type=int, default=None,
-                       help="sampled states (default 200000 for arm3, 20000 for iiwa7)")
-    robot.add_argument("--seed", type=int, default=0)
+    robot.add_argument("--samples", type=whole_number(1, MAX_ROBOT_SAMPLES, "about 2.3 GB of memory for arm3"),
+                       default=None, help=f"sampled states (default 200000 for arm3, 20000 for iiwa7; "
+                                          f"at most {MAX_ROBOT_SAMPLES})")
+    robot.add_argument("--seed", type=whole_number(0), default=0)
     robot.add_argument("--json", action="store_true")
     robot.set_defaults(handler=_robot, parser=robot)
     return parser
@@ -380,12 +548,39 @@ def _stdout_for_python_only():
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    with _stdout_for_python_only() if "--json" in argv else contextlib.nullcontext():
-        if argv and argv[0] in DELEGATED:
-            return _delegate(DELEGATED[argv[0]], argv[1:])
-        parser = build_parser()
-        args = parser.parse_args(argv)
-        return args.handler(args, args.parser)
+    prog = " ".join(["fxtsmc", *argv[:1]])
+    try:
+        with _stdout_for_python_only() if "--json" in argv else contextlib.nullcontext():
+            if argv and argv[0] in DELEGATED:
+                code = _delegate(DELEGATED[argv[0]], argv[1:])
+            else:
+                parser = build_parser()
+                args = parser.parse_args(argv)
+                code = args.handler(args, args.parser)
+            sys.stdout.flush()  # a reader that has gone shows here, not at exit
+        return code
+    # What any command may meet, as one line on stderr and an exit code (the README's table).
+    except KeyboardInterrupt:
+        from fxtsmc_tools.bringup import INTERRUPTED_EXIT
+
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return INTERRUPTED_EXIT
+    except BrokenPipeError:  # the reader has gone (`| head`): nothing to say, nowhere to say it
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_FAILURE
+    except OSError as error:  # a file or folder that cannot be read or written
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"{prog}: error: {where}{error.strerror or error}", file=sys.stderr)
+        return EXIT_FAILURE
+    except MemoryError as error:
+        print(f"{prog}: error: out of memory: {error}", file=sys.stderr)
+        return EXIT_FAILURE
+    except ValueError as error:  # a run too large for memory, from a command that did not check first
+        closed_loop = sys.modules.get("fxtsmc_tools.closed_loop")
+        if closed_loop is None or not isinstance(error, closed_loop.RunTooLarge):
+            raise
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

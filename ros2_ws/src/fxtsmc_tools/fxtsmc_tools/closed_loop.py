@@ -26,6 +26,34 @@ TAPE_SIGNALS = ("q", "q_dot", "q_d", "q_dot_d", "tau", "tau_p", "s")
 # q (rad), q̇ (rad/s), the reference sample at that time -> the torque and the law's terms
 Controller = Callable[[np.ndarray, np.ndarray, ReferenceSample], LawTerms]
 
+MEMORY_BUDGET_BYTES = 4 * 2**30  # what one in-process run may hold: its tape and tables
+
+
+class RunTooLarge(ValueError):
+    """A run whose tape would not fit MEMORY_BUDGET_BYTES; the message says what would fit."""
+
+
+def memory_bytes(n_joints: int, control_steps: float, physics_steps: float) -> float:
+    """About what run_closed_loop holds at its peak: 300 + 250 n bytes per control step (the
+    tape, the reference samples) and 200 + 40 n per physics step (the τ_p table, as Python
+    floats for the step loop). Peak RSS above the interpreter's, measured on arm3 and iiwa7
+    (n = 3, 7) over 10-40 s at 1-20 kHz, rounded up."""
+    return control_steps * (300 + 250 * n_joints) + physics_steps * (200 + 40 * n_joints)
+
+
+def check_memory(n_joints: int, duration_s: float, control_rate_hz: float,
+                 physics_rate_hz: float | None = None) -> None:
+    """RunTooLarge if a run of `duration_s` would hold more than MEMORY_BUDGET_BYTES;
+    physics_rate_hz None: a tape without physics steps (the continuous run's)."""
+    per_second = memory_bytes(n_joints, control_rate_hz, physics_rate_hz or 0.0)
+    if duration_s * per_second > MEMORY_BUDGET_BYTES:
+        physics = "" if physics_rate_hz is None else f", physics {physics_rate_hz:g} Hz"
+        rates = f"control {control_rate_hz:g} Hz{physics}"
+        raise RunTooLarge(
+            f"{duration_s:g} s at {rates} would hold about {duration_s * per_second / 2**30:.3g} GiB in memory, "
+            f"more than the in-process run's budget of {MEMORY_BUDGET_BYTES / 2**30:g} GiB; at these rates "
+            f"at most {MEMORY_BUDGET_BYTES / per_second:.4g} s fit")
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Tape:
@@ -95,6 +123,7 @@ def run_closed_loop(
     if not (np.isfinite(duration_s) and duration_s > 0):
         raise ValueError(f"duration must be a positive number of seconds, got {duration_s!r}")
     m, n = int(round(duration_s * control_rate_hz)), scenario.robot.n_joints
+    check_memory(n, duration_s, control_rate_hz, physics_rate_hz)  # before anything is allocated
     robot = scenario.robot
     torque_limit = np.asarray(config.torque_limit, dtype=float)  # the controller's (≤ the actuators')
     if controller is None:  # the paper's law, explicit (law_for_robot's default)

@@ -256,37 +256,35 @@ def write_overlay_figures(tapes: dict, directory: Path, *, title: str = "") -> l
 def build_parser() -> argparse.ArgumentParser:
     from fxtsmc_sim.scenarios import SCENARIOS
 
-    from fxtsmc_tools.cli import add_rate_arguments
+    from fxtsmc_tools.cli import add_rate_arguments, output_folder
 
     parser = argparse.ArgumentParser(prog="fxtsmc compare", description=__doc__.strip().splitlines()[1].strip())
     parser.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
     add_rate_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
-    parser.add_argument("--plots", type=Path, metavar="DIR", help="write the overlay Figures 2, 3 and 5 into DIR")
+    parser.add_argument("--plots", type=output_folder, metavar="DIR",
+                        help="write the overlay Figures 2, 3 and 5 into DIR")
     parser.add_argument("--rate-curve", action="store_true",
                         help="instead: the paper's law with each switching variant at 250 Hz..10 kHz")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    from fxtsmc_sim.plant import physics_steps_per_control_step
     from fxtsmc_sim.scenarios import get_scenario
+
+    from fxtsmc_tools.cli import run_problem
 
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        physics_steps_per_control_step(args.control_rate, args.physics_rate)
-    except ValueError as error:
-        parser.error(str(error))
-    if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
-        parser.error(f"--plots {args.plots} exists and is not a directory")
     scenario = get_scenario(args.scenario)
+    problem = run_problem(scenario.robot.n_joints, scenario.duration_s, args.control_rate, args.physics_rate)
+    if problem:
+        parser.error(problem)
     if args.rate_curve:
         for rate in RATE_CURVE_HZ:
-            try:
-                physics_steps_per_control_step(rate, args.physics_rate)
-            except ValueError as error:
-                parser.error(f"--rate-curve: {error}")
+            problem = run_problem(scenario.robot.n_joints, scenario.duration_s, rate, args.physics_rate)
+            if problem:
+                parser.error(f"--rate-curve: {problem}")
         result = rate_curve(scenario, args.physics_rate, plots=args.plots)
         title = (f"fxtsmc compare --rate-curve: {scenario.name}, the paper's law (8) with each sampling of "
                  f"its switching term, physics {args.physics_rate:g} Hz, {scenario.duration_s:g} s")

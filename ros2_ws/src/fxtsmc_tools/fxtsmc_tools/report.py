@@ -51,7 +51,7 @@ def recorded_scenario(path: str) -> str | None:
     try:
         parameters = yaml.safe_load(parameters_file.read_text())
     except (OSError, yaml.YAMLError) as error:
-        raise ReportError(f"{parameters_file}: cannot be read: {error}") from None
+        raise ReportError(f"{parameters_file}: cannot be read: {' '.join(str(error).split())}") from None
     for node in SCENARIO_NODES:
         entry = parameters.get(node) if isinstance(parameters, dict) else None
         values = entry.get("ros__parameters") if isinstance(entry, dict) else None
@@ -81,6 +81,14 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
     if not counts.get(fx.TOPIC_DIAGNOSTICS):
         raise ReportError(f"bag '{path}' has no messages on {fx.TOPIC_DIAGNOSTICS}, which the report needs; "
                           f"it has: {', '.join(sorted(counts)) or 'no topics'}")
+
+    def decode(message, message_type):
+        try:
+            return deserialize_message(message.data, message_type)
+        except RuntimeError as error:  # rclpy's RMWError: bytes that are not a message_type
+            raise ReportError(f"bag '{path}': a message on {message.topic} is not a {message_type.__name__}: "
+                              f"{error}") from None
+
     accumulator, series = None, PlotSeries()
     laws = []  # (t, {"law": ..., "switching": ...}) at the first diagnostics and at every change
     held = None  # the latest diagnostics, added once a later one shows it is not the horizon's
@@ -89,7 +97,7 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
     try:
         for message in bag.messages((*RUN_TOPICS, fx.TOPIC_CLOCK)):
             if message.topic == fx.TOPIC_DIAGNOSTICS:
-                blocks = fx.decode_blocks(deserialize_message(message.data, Float64MultiArray))
+                blocks = fx.decode_blocks(decode(message, Float64MultiArray))
                 if accumulator is None:
                     accumulator = MetricsAccumulator(blocks["e"].size)
                 names = fx.diagnostics_names(blocks)
@@ -103,16 +111,16 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
                 first_log_ns = message.log_time_ns if first_log_ns is None else first_log_ns
                 last_log_ns = message.log_time_ns
             elif message.topic == fx.TOPIC_CLOCK:
-                horizon_ns = fx.ns_from_stamp(deserialize_message(message.data, Clock).clock)
+                horizon_ns = fx.ns_from_stamp(decode(message, Clock).clock)
             elif message.topic == fx.TOPIC_JOINT_STATES:
-                msg = deserialize_message(message.data, JointState)
+                msg = decode(message, JointState)
                 series.add(fx.ns_from_stamp(msg.header.stamp) / 1e9, q=np.array(msg.position))
             elif message.topic == fx.TOPIC_REFERENCE:
-                msg = deserialize_message(message.data, JointTrajectory)
+                msg = decode(message, JointTrajectory)
                 if msg.points:
                     series.add(fx.ns_from_stamp(msg.header.stamp) / 1e9, q_d=np.array(msg.points[0].positions))
             else:
-                blocks = fx.decode_blocks(deserialize_message(message.data, Float64MultiArray))
+                blocks = fx.decode_blocks(decode(message, Float64MultiArray))
                 series.add(blocks["t"], tau_p=blocks["tau_p"])
     except (BagError, ValueError, KeyError) as error:
         raise ReportError(f"bag '{path}': {error}") from None
@@ -137,15 +145,20 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
     }
     if plots is not None:
         title = f"{Path(path).name} ({result['law']}, {result['switching']})"
-        result["figures"] = [str(p) for p in write_figures(series, plots, title=title)]
+        try:
+            result["figures"] = [str(p) for p in write_figures(series, plots, title=title)]
+        except OSError as error:
+            raise ReportError(f"--plots {plots}: {error.strerror or error}") from None
     return result
 
 
 def main(argv: list[str] | None = None) -> int:
+    from fxtsmc_tools.cli import EXIT_USAGE, output_folder
+
     parser = argparse.ArgumentParser(prog="fxtsmc report", description=__doc__.strip().splitlines()[0])
     parser.add_argument("bag", help="bag folder (rosbag2 layout, MCAP) recorded from the graph")
     parser.add_argument("--json", action="store_true", help="print one JSON object (the keys of fxtsmc simulate)")
-    parser.add_argument("--plots", type=Path, metavar="DIR", help="write Figures 1-8 as PNG files into DIR")
+    parser.add_argument("--plots", type=output_folder, metavar="DIR", help="write Figures 1-8 as PNG files into DIR")
     parser.add_argument("--scenario", metavar="NAME",
                         help=f"the scenario that ran, for a bag whose folder has no {PARAMETERS_FILE} "
                              "(fxtsmc bringup writes it); refused when it contradicts the bag's")
@@ -164,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         result = analyse_bag(args.bag, args.plots)
     except ReportError as error:
         print(f"fxtsmc report: error: {error}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     scenario = result["scenario"] = result["scenario"] or args.scenario
     if scenario is None:
         print(f"fxtsmc report: note: the bag does not say which scenario ran (no {PARAMETERS_FILE} naming it "

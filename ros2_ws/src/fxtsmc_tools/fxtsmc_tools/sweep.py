@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 EXECUTORS = ("local", "dask-local", "dask")
+MAX_RUNS = 100_000  # runs of one sweep: its specs and rows are held in memory, and a run takes 1-2 s
 CONVERGED_BY_S = 2.0  # the start of the RMSE window of Tables 1-2 (fxtsmc_sim.metrics.RMSE_WINDOW_S)
 
 
@@ -158,6 +159,10 @@ def build_sweep(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SweepError(f"--seed must be a whole number >= 0, got {seed!r}")
 
+    runs = math.prod(len(values) for values in grid.values()) * (monte_carlo or 1)
+    if runs > MAX_RUNS:
+        raise SweepError(f"the sweep has {runs} runs (grid points × draws), more than {MAX_RUNS} "
+                         "(its specs and rows are held in memory)")
     points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
     gain_points = []
     for point in points:
@@ -256,9 +261,15 @@ def run_local(settings: SweepSettings, specs: list[RunSpec], workers: int,
     with ProcessPoolExecutor(max_workers=max(1, min(workers, len(specs))), mp_context=context) as pool, \
             _progress(len(specs), progress) as bar:
         futures = [pool.submit(run_spec, settings, spec) for spec in specs]
-        for future in as_completed(futures):
-            rows.append(future.result())
-            bar.update(1)
+        try:
+            for future in as_completed(futures):
+                rows.append(future.result())
+                bar.update(1)
+        except KeyboardInterrupt:  # Ctrl-C: no run is waited for, not even those under way
+            pool.shutdown(wait=False, cancel_futures=True)
+            for worker in multiprocessing.active_children():
+                worker.terminate()
+            raise
     return sorted(rows, key=lambda row: row["index"])
 
 
@@ -394,26 +405,10 @@ def write_summary_figure(rows: list[dict], path: Path, *, title: str = "") -> Pa
     return path
 
 
-def whole_number(minimum: int):
-    """An argparse type: a whole number ≥ minimum."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {text!r}")
-        return value
-    return parse
-
-
-positive_int, seed_int = whole_number(1), whole_number(0)
-
-
 def build_parser() -> argparse.ArgumentParser:
     from fxtsmc_sim.scenarios import SCENARIOS
 
-    from fxtsmc_tools.cli import add_rate_arguments, positive_number
+    from fxtsmc_tools.cli import add_duration_argument, add_rate_arguments, output_folder, positive_number, whole_number
 
     parser = argparse.ArgumentParser(prog="fxtsmc sweep",
                                      description="many in-process runs of one scenario, one table of metrics",
@@ -424,23 +419,22 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--grid", action="append", default=[], metavar="GAIN=V1,V2,...",
                         help="gain values to sweep (a number fills every entry, a:b:c is per joint); "
                              "repeat for a product grid")
-    parser.add_argument("--monte-carlo", type=positive_int, metavar="N",
-                        help="N random draws (per grid point)")
-    parser.add_argument("--seed", type=seed_int, default=0, help="seed of the Monte-Carlo draws (default 0)")
+    parser.add_argument("--monte-carlo", type=whole_number(1, MAX_RUNS, "runs of one sweep"), metavar="N",
+                        help=f"N random draws (per grid point; at most {MAX_RUNS} runs in all)")
+    parser.add_argument("--seed", type=whole_number(0), default=0, help="seed of the Monte-Carlo draws (default 0)")
     parser.add_argument("--initial-error-deg", type=positive_number, metavar="DEG",
                         help="draw each e_i(0) uniform in ±DEG degrees (Remark 8: 100)")
     parser.add_argument("--random-perturbation", action="store_true",
                         help="draw τ_p's frequencies and phases (amplitudes of the scenario's τ_p)")
     add_rate_arguments(parser, control_rate_hz=1000.0)
-    parser.add_argument("--duration", type=positive_number, default=None, metavar="S",
-                        help="simulated time per run (default: the scenario's, 10 s)")
+    add_duration_argument(parser, "simulated time per run")
     parser.add_argument("--executor", choices=EXECUTORS, default="local",
                         help="local: a process pool (default); dask-local: a Dask LocalCluster on 127.0.0.1; "
                              "dask: the cluster at --scheduler")
-    parser.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="N",
+    parser.add_argument("--workers", type=whole_number(1), default=os.cpu_count() or 1, metavar="N",
                         help="processes for local and dask-local (default: every core)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="address of a running Dask scheduler")
-    parser.add_argument("--out", type=Path, required=True, metavar="DIR",
+    parser.add_argument("--out", type=output_folder, required=True, metavar="DIR",
                         help="write runs.csv, summary.json and summary.png into DIR")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--json", action="store_true", help="print summary.json's object instead of lines")
@@ -459,8 +453,6 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--scheduler is for --executor dask, not {args.executor}")
     if args.scheduler and not args.scheduler.startswith(("tcp://", "tls://")):
         parser.error(f"--scheduler: expected tcp://HOST:PORT, got {args.scheduler!r}")
-    if args.out.exists() and not args.out.is_dir():
-        parser.error(f"--out {args.out} exists and is not a directory")
     try:
         grid = parse_grid(args.grid)
         specs = build_sweep(scenario, grid=grid, monte_carlo=args.monte_carlo, seed=args.seed,

@@ -2,7 +2,8 @@
 
 `add_command(commands)` plugs `bag` into the project's `ros2` parser; `main()` runs it alone
 (`python -m fxtsmc_tools.bag ...`). Handlers return None/0, an exit code, or an error string
-(printed to stderr with exit code 1), as ros2cli verbs do.
+(printed to stderr with exit code 1), as ros2cli verbs do; a refused argument is argparse's
+usage error (exit code 2), as rosbag2's validators make it.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 import argparse
 import datetime
 import functools
+import math
+import re
 import sys
 
 from fxtsmc_tools.bag.layout import LayoutError
@@ -27,6 +30,43 @@ def _guarded(handler):
         except OSError as error:
             return f"{error.filename or 'bag'}: {error.strerror or error}"
     return guarded
+
+
+def _float_type(zero_allowed: bool):
+    """rosbag2's check_not_negative_float (zero allowed) or check_positive_float, refusing NaN
+    and inf too."""
+    valid = ">= 0.0" if zero_allowed else "> 0.0"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text} is not the valid type (float)") from None
+        if not (math.isfinite(value) and (value >= 0.0 if zero_allowed else value > 0.0)):
+            raise argparse.ArgumentTypeError(f"{text} is not in the valid range ({valid}, finite)")
+        return value
+    return parse
+
+
+_positive, _not_negative = _float_type(False), _float_type(True)
+
+
+def _not_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text} is not the valid type (int)") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text} is not in the valid range (>= 0)")
+    return value
+
+
+def _regex(text: str) -> str:
+    try:
+        re.compile(text)
+    except re.error as error:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a regular expression: {error}") from None
+    return text
 
 
 def _record(args) -> int | str:
@@ -49,8 +89,6 @@ def _play(args) -> int | str:
     from fxtsmc_tools.bag.player import DEFAULT_CLOCK_HZ, PlayOptions, play
     from fxtsmc_tools.bag.storage import open_bag
 
-    if args.rate <= 0:
-        return "--rate must be positive"
     options = PlayOptions(rate=args.rate, topics=tuple(args.topics or ()), loop=args.loop,
                           clock_hz=(DEFAULT_CLOCK_HZ if args.clock == -1 else args.clock or 0.0),
                           start_offset_s=args.start_offset, delay_s=args.delay,
@@ -87,17 +125,18 @@ def add_command(commands) -> None:
                         help="List of topics to record (same as the positional list).")
     record.add_argument("-a", "--all", action="store_true",
                         help="Record all topics, including ones that appear later.")
-    record.add_argument("-e", "--regex", help="Record only topics matching this regular expression.")
-    record.add_argument("-x", "--exclude-regex", help="Exclude topics matching this regular expression.")
+    record.add_argument("-e", "--regex", type=_regex, help="Record only topics matching this regular expression.")
+    record.add_argument("-x", "--exclude-regex", type=_regex,
+                        help="Exclude topics matching this regular expression.")
     record.add_argument("--include-hidden-topics", action="store_true",
                         help="Also record hidden topics (a name segment starting with '_').")
     record.add_argument("-o", "--output", help="Destination folder of the bag "
                         "(default rosbag2_YYYY_MM_DD-HH_MM_SS); must not exist.")
     record.add_argument("-s", "--storage", default="mcap", help="Storage identifier (only mcap).")
-    record.add_argument("--max-cache-size", type=int, default=CHUNK_BYTES, metavar="BYTES",
+    record.add_argument("--max-cache-size", type=_not_negative_int, default=CHUNK_BYTES, metavar="BYTES",
                         help="Bytes of messages held in memory (the open MCAP chunk) before "
                              "they are written; what a crash can lose (default %(default)s).")
-    record.add_argument("--polling-interval", type=int, default=100, metavar="MS",
+    record.add_argument("--polling-interval", type=_not_negative_int, default=100, metavar="MS",
                         help="Discovery period for new topics in ms (default %(default)s).")
     record.set_defaults(handler=_guarded(_record))
 
@@ -105,16 +144,16 @@ def add_command(commands) -> None:
                             description="Play back ROS data from a bag")
     play.add_argument("bag_path", help="Bag folder (or .mcap file) to play.")
     play.add_argument("-s", "--storage", default="mcap", help="Storage identifier (only mcap).")
-    play.add_argument("-r", "--rate", type=float, default=1.0, help="Rate at which to play back.")
+    play.add_argument("-r", "--rate", type=_positive, default=1.0, help="Rate at which to play back.")
     play.add_argument("--topics", nargs="+", metavar="TOPIC", help="Topics to replay.")
     play.add_argument("-l", "--loop", action="store_true", help="Enable loop playback.")
-    play.add_argument("--clock", type=float, nargs="?", const=-1, default=0, metavar="HZ",
+    play.add_argument("--clock", type=_positive, nargs="?", const=-1, default=0, metavar="HZ",
                       help="Publish /clock at HZ (40 if no value) with the playback time.")
-    play.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+    play.add_argument("--start-offset", type=_not_negative, default=0.0, metavar="S",
                       help="Start playback this many seconds into the bag.")
-    play.add_argument("-d", "--delay", type=float, default=0.0, metavar="S",
+    play.add_argument("-d", "--delay", type=_not_negative, default=0.0, metavar="S",
                       help="Sleep this long after creating publishers, before playing.")
-    play.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+    play.add_argument("--wait-for-subscribers", type=_not_negative, default=0.0, metavar="S",
                       help="(fxtsmc extension) Before the delay, wait up to S seconds until "
                            "every played topic has a matched subscription, then 0.5 s for the "
                            "subscriptions to match back.")

@@ -17,6 +17,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from fxtsmc_msgs_py.node_main import stop_on_signals
 from fxtsmc_tools.bag import layout, ros
 from fxtsmc_tools.bag.storage import Bag, BagError, BagMessage
 
@@ -64,7 +65,7 @@ def play(bag: Bag, options: PlayOptions) -> int:
             classes[topic.name] = ros.message_class(topic.type)
         except (LookupError, layout.LayoutError) as error:
             raise BagError(f"cannot play topic {topic.name}: {error}") from None
-    stop = ros.stop_on_signals()
+    stop = stop_on_signals()
     ros.init_without_signal_handlers()
     node = Node("rosbag2_player", start_parameter_services=False)
     try:

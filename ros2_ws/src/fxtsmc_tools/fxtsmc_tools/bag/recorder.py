@@ -4,7 +4,8 @@ Topics are discovered every polling period, so topics that appear later are reco
 subscription's QoS is adapted to the publishers' offers (rosbag2's adapt_request_to_offers),
 the offers are stored as the channel's offered_qos_profiles, the type hash comes from the
 publishers (RIHS01). log_time is the DDS reception time, publish_time the source timestamp.
-SIGINT and SIGTERM finish the bag; a SIGKILL loses at most the open chunk (see storage).
+SIGINT and SIGTERM finish the bag once the messages already queued are taken; a SIGKILL loses
+at most the open chunk (see storage).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import rclpy
 from rclpy.node import Node
 
 from fxtsmc_msgs_py.loop_executor import watcher_executor
+from fxtsmc_msgs_py.node_main import ignore_signals, stop_on_signals
 from fxtsmc_tools.bag import layout, ros
 from fxtsmc_tools.bag.storage import CHUNK_BYTES, BagWriter, TopicInfo
 
@@ -26,6 +28,8 @@ RECORDER_DEPTH = 1000  # subscription history: rosbag2 asks 10; Python callbacks
 PROGRESS_PERIOD_S = 1.0
 HOUSEKEEPING_PERIOD_S = 0.1  # how often a chunk older than CHUNK_MAX_AGE_S is closed
 PROGRESS_PERIOD_NO_TTY_S = 2.0
+DRAIN_QUIET_S = 0.2  # at stop: this long without a message means the queues are empty
+DRAIN_LIMIT_S = 5.0  # at stop: the longest the recorder goes on taking messages
 
 
 @dataclass(frozen=True)
@@ -61,7 +65,7 @@ def record(folder: str, selection: TopicSelection, *, polling_interval_s: float 
            chunk_bytes: int = CHUNK_BYTES) -> int:
     """Record until SIGINT/SIGTERM; the exit code."""
     writer = BagWriter(folder, chunk_bytes=chunk_bytes)
-    stop = ros.stop_on_signals()
+    stop = stop_on_signals()
     try:
         ros.init_without_signal_handlers()
         node = RecorderNode(writer, selection, polling_interval_s)
@@ -70,6 +74,7 @@ def record(folder: str, selection: TopicSelection, *, polling_interval_s: float 
         try:
             while not stop.is_set():
                 executor.spin_once(timeout_sec=0.05)
+            take_what_arrived(executor, node)
         finally:
             executor.remove_node(node)
             node.destroy_node()
@@ -77,8 +82,24 @@ def record(folder: str, selection: TopicSelection, *, polling_interval_s: float 
     finally:  # whatever happened, the bag is finished
         information = writer.close()
         rclpy.try_shutdown()
+        ignore_signals()
         print(summary_text(information, folder), file=sys.stderr, flush=True)
     return 0
+
+
+def take_what_arrived(executor, node: "RecorderNode") -> None:
+    """After the stop signal: take what the subscriptions hold (a recorder lagging the graph has
+    up to RECORDER_DEPTH messages per topic queued), and only that. Done when every topic has
+    reached a message received after the signal, or DRAIN_QUIET_S passes with nothing new, or
+    at DRAIN_LIMIT_S."""
+    node.stopped_at_ns = time.time_ns()
+    give_up_at = time.monotonic() + DRAIN_LIMIT_S
+    quiet_since, count = time.monotonic(), node.writer.message_count
+    while (time.monotonic() - quiet_since < DRAIN_QUIET_S and time.monotonic() < give_up_at
+           and not node.caught_up >= set(node.writer.topics)):
+        executor.spin_once(timeout_sec=0.01)
+        if node.writer.message_count != count:
+            quiet_since, count = time.monotonic(), node.writer.message_count
 
 
 def summary_text(information: dict, folder: str) -> str:
@@ -100,6 +121,8 @@ class RecorderNode(Node):
         self.selection = selection
         self._recorded: dict[str, object] = {}
         self._skipped: set[str] = set()
+        self.stopped_at_ns: int | None = None  # system time of the stop signal (take_what_arrived)
+        self.caught_up: set[str] = set()  # topics that reached a message received after it
         self._tty = sys.stderr.isatty()
         self._progress_at = time.monotonic()
         self._progress_count = 0
@@ -141,6 +164,9 @@ class RecorderNode(Node):
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         received = info.get("received_timestamp") or time.time_ns()
+        if self.stopped_at_ns is not None and received > self.stopped_at_ns:
+            self.caught_up.add(topic)  # its queue is drained: this one came after the stop
+            return
         self.writer.write(topic, data, received, info.get("source_timestamp") or received)
 
     def _on_housekeeping(self) -> None:

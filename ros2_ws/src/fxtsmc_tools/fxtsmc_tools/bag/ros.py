@@ -1,10 +1,8 @@
-"""rclpy adapters shared by record and play: QoS dicts <-> QoSProfile, message classes, signals."""
+"""rclpy adapters shared by record and play: QoS dicts <-> QoSProfile, message classes, init."""
 
 from __future__ import annotations
 
 import importlib
-import signal
-import threading
 
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
@@ -65,16 +63,9 @@ def message_class(type_name: str):
                           f"(no Python package '{package}' providing {namespace}/{short})") from None
 
 
-def stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM (rclpy's own handler must be off)."""
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    return stop
-
-
 def init_without_signal_handlers() -> None:
-    import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+    from fxtsmc_msgs_py.dds_transport import init_rclpy
+
+    init_rclpy(args=[], signal_handler_options=SignalHandlerOptions.NO)

@@ -45,11 +45,13 @@ def cli_node(spin_time_s: float = 0.0) -> Iterator:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    from fxtsmc_msgs_py.dds_transport import init_rclpy
+
     # SIGINT is a KeyboardInterrupt (main() turns it into ros2cli's exit code), even where the
     # shell started us with it ignored (rclpy's own handler would shut the context down under a
     # running wait instead).
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+    init_rclpy(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f"{HIDDEN_PREFIX}ros2cli_{os.getpid()}", start_parameter_services=False)
     try:
         deadline = time.monotonic() + spin_time_s

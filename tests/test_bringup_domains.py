@@ -1,0 +1,102 @@
+"""Bring-ups that cannot mix (docs/reliability.md): a second graph in a domain is refused, and
+`--domain auto` gives each run a domain of its own.
+
+Before issue 15, `bringup --scenario paper68` and `bringup --scenario paper69 --no-record`
+started together in one domain both exited 0 with 25 374 steps instead of 10 000 and the same
+wrong metrics: each controller answered both plants.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+from conftest import spin_until
+
+RATES = ("--control-rate", "1000", "--physics-rate", "1000")
+REFUSAL = re.compile(r"ROS_DOMAIN_ID \d+ has another graph: (nodes /fxtsmc_\w+|/[\w/]+ \(published by)")
+DEADLINE_S = 300.0
+# The CLI runs at least the metric windows (9.6 s); shorter runs go through run_bringup itself.
+SHORT_RUN = """
+import json, sys
+from fxtsmc_tools.bringup import BringupPlan, run_bringup
+plan = BringupPlan(scenario=sys.argv[1], mode="lockstep", duration_s=float(sys.argv[2]), control_rate_hz=1000.0,
+                   physics_rate_hz=1000.0, bag_dir=None)
+code, result = run_bringup(plan)
+print(result.get("error", ""), file=sys.stderr)
+print(json.dumps(result))
+sys.exit(code)
+"""
+
+
+def short_bringup(env, scenario: str, duration_s: float) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-c", SHORT_RUN, scenario, str(duration_s)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def bringup(env, scenario: str, *extra: str) -> subprocess.Popen:
+    """`fxtsmc bringup` for the scenario's 10 s, unrecorded."""
+    return subprocess.Popen([sys.executable, "-m", "fxtsmc_tools.cli", "bringup", "--scenario", scenario,
+                             *RATES, "--no-record", "--json", *extra], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def finish(process: subprocess.Popen) -> tuple[int, dict | None, str]:
+    out, err = process.communicate(timeout=DEADLINE_S)
+    return process.returncode, json.loads(out) if out.strip() else None, err
+
+
+def in_process(scenario: str, env) -> dict:
+    done = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", scenario, *RATES,
+                           "--json"], env=env, capture_output=True, text=True, timeout=DEADLINE_S, check=True)
+    return json.loads(done.stdout)
+
+
+def test_a_bringup_refuses_a_domain_where_a_graph_runs(probe, ros_env):
+    node, executor = probe
+    first = short_bringup(ros_env, "paper68", 4.0)
+    try:
+        assert spin_until(executor, lambda: node.count_publishers("/fxtsmc_controller/diagnostics") > 0,
+                          DEADLINE_S)
+        code, _, err = finish(bringup(ros_env, "paper69"))
+        assert code == 3, err
+        assert REFUSAL.search(err), err
+        assert "--domain auto" in err
+        code, result, err = finish(first)
+        assert code == 0, err
+        assert result["steps"] == 4000  # its own plant's, answered once each
+    finally:
+        first.kill()
+
+
+def test_two_bringups_started_together_never_mix(ros_env):
+    outcomes = [finish(run) for run in (short_bringup(ros_env, "paper68", 1.0), short_bringup(ros_env, "paper69", 1.0))]
+    assert any(code == 3 and "has another graph" in err for code, _, err in outcomes), outcomes
+    for code, result, err in outcomes:
+        assert (code == 0 and result["steps"] == 1000) or (code == 3 and "has another graph" in err), err
+
+
+def test_domain_auto_gives_two_bringups_a_domain_each(ros_env):
+    outcomes = [finish(run) for run in (bringup(ros_env, "paper68", "--domain", "auto"),
+                                        bringup(ros_env, "paper69", "--domain", "auto"))]
+    domains = []
+    for (code, result, err), scenario in zip(outcomes, ("paper68", "paper69")):
+        assert code == 0, err
+        chosen = re.search(r"fxtsmc bringup: ROS_DOMAIN_ID=(\d+) \(export ROS_DOMAIN_ID=\1 to join it\)", err)
+        assert chosen, err
+        domains.append(int(chosen.group(1)))
+        expected = in_process(scenario, ros_env)  # each answered by its own nodes only: bit for bit
+        assert result["steps"] == 10000
+        assert [result[k] for k in ("rmse_position_rad", "peak_torque_start_nm")] == \
+            [expected[k] for k in ("rmse_position_rad", "peak_torque_start_nm")]
+    assert domains[0] != domains[1]
+
+
+def test_a_bad_domain_is_a_usage_error(ros_env):
+    done = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "bringup", "--scenario", "paper68",
+                           "--domain", "300"], env=ros_env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert "a ROS domain ID is 0-232, got 300" in done.stderr
+    assert "Traceback" not in done.stderr
