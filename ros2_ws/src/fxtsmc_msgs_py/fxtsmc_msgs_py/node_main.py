@@ -14,7 +14,6 @@ from __future__ import annotations
 import os
 import signal
 import sys
-import threading
 import time
 
 import rclpy
@@ -42,11 +41,36 @@ def make_executor():
     return EXECUTORS[choice]()
 
 
-def stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM, in place of rclpy's handlers: the process stops at its
-    next look, a second signal while it stops changes nothing (launch and a terminal may both
-    send one), and no KeyboardInterrupt can land inside an rclpy call."""
-    stop = threading.Event()
+class StopRequest:
+    """Set by a signal handler: a plain attribute, no lock. A second signal can interrupt the
+    first one's handler (launch and a terminal both send one), and a lock taken there again
+    deadlocks the process: threading.Event.set is such a lock (most likely why, under load, a
+    node given two SIGINTs did not stop within 60 s)."""
+
+    POLL_S = 0.01
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def set(self) -> None:
+        self.requested = True
+
+    def is_set(self) -> bool:
+        return self.requested
+
+    def wait(self, timeout_s: float) -> bool:
+        """Sleep up to timeout_s, or until set; whether it is set."""
+        deadline = time.monotonic() + timeout_s
+        while not self.requested and time.monotonic() < deadline:
+            time.sleep(min(self.POLL_S, max(0.0, deadline - time.monotonic())))
+        return self.requested
+
+
+def stop_on_signals() -> StopRequest:
+    """A stop request set by SIGINT or SIGTERM, in place of rclpy's handlers: the process stops
+    at its next look, a second signal while it stops changes nothing, and no KeyboardInterrupt
+    can land inside an rclpy call."""
+    stop = StopRequest()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     return stop
