@@ -4,13 +4,14 @@ their own, claimed with a file lock, so parallel test runs do not hear each othe
 import itertools
 import os
 import subprocess
+import tempfile
 import time
 from decimal import Decimal
 from pathlib import Path
 
 import pytest
 
-from fxtsmc_tools.domains import LOCK_FOLDER, lock_domain
+from fxtsmc_tools.domains import lock_domain
 
 # Domains 0-101 map to UDP ports below Linux's ephemeral range (ROS 2's domain ID guide);
 # FXTSMC_TEST_DOMAINS=LO-HI sets another range (e.g. to leave room for a graph of your own), and
@@ -31,7 +32,7 @@ def fresh_domain_id() -> int:
     When this process holds every free one, it reuses its own oldest (whose test has ended)."""
     domains = _domain_range()
     start = int(os.environ.get("FXTSMC_TEST_DOMAIN_BASE", os.getpid())) + next(_domain_draws)
-    locks = Path(os.environ.get("FXTSMC_TEST_DOMAIN_LOCKS", LOCK_FOLDER))  # `--domain auto` claims there too
+    locks = Path(os.environ.get("FXTSMC_TEST_DOMAIN_LOCKS", Path(tempfile.gettempdir()) / "fxtsmc-test-domains"))
     held = {domain for domain, _ in _held_domains}
     for k in range(len(domains)):
         domain = domains[(start + k) % len(domains)]

@@ -528,6 +528,15 @@ def test_corrupt_and_truncated_bags_are_clear_errors(recorded, tmp_path):
     (bad_yaml / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
     _fails_cleanly(["info", str(bad_yaml)], "metadata")
 
+    for listed in ("5", "[5]"):  # relative_file_paths that is not a list of names
+        bad_list = tmp_path / f"bad_list_{len(listed)}"
+        bad_list.mkdir()
+        (bad_list / "metadata.yaml").write_text(
+            f"rosbag2_bagfile_information:\n  storage_identifier: mcap\n  relative_file_paths: {listed}\n")
+        for verb in ("info", "play"):
+            _fails_cleanly([verb, str(bad_list)], "relative_file_paths")
+        _fails_cleanly(["reindex", str(bad_list)], "no .mcap file")  # reindex writes metadata anew
+
 
 def test_unknown_topic_for_play_is_a_clear_error(recorded):
     _fails_cleanly(["play", str(recorded["folder"]), "--topics", "/nope"], "/nope", "not in bag")

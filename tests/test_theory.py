@@ -329,6 +329,15 @@ def test_bad_gains_file_is_exit_2_naming_the_gain(tmp_path, content, message):
     assert "Traceback" not in result.stderr
 
 
+def test_a_binary_gains_file_is_exit_2(tmp_path):
+    path = tmp_path / "gains.yaml"
+    path.write_bytes(bytes(range(256)))
+    result = theory_cli("--gains", str(path))
+    assert result.returncode == 2
+    assert "is not a text file" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
 def test_missing_gains_file_is_exit_2(tmp_path):
     result = theory_cli("--gains", str(tmp_path / "none.yaml"))
     assert result.returncode == 2 and "cannot read" in result.stderr and "Traceback" not in result.stderr

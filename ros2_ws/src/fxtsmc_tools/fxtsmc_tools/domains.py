@@ -5,7 +5,9 @@ A DDS participant of domain d with participant id i listens on UDP port 7400 + 2
 free when none of the first PROBED_PARTICIPANTS ports can be bound by anyone: binding one on
 127.0.0.1 fails if any participant holds it, on the loopback or on every interface. Nothing is
 sent. Two bring-ups choosing at once are kept apart by an exclusive lock on a file per domain,
-held until the process exits (the test suite claims its domains in the same folder).
+held until the process exits. (The test suite claims its domains with locks of its own, held
+until its process exits, so they would starve this choice; a domain a test graph uses holds
+its ports.)
 """
 
 from __future__ import annotations

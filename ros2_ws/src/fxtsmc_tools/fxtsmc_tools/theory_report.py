@@ -56,6 +56,8 @@ def load_gains(path: str | None) -> Gains:
         text = Path(path).read_text()
     except OSError as error:
         raise UsageError(f"--gains: cannot read {path}: {error.strerror}") from None
+    except UnicodeDecodeError:
+        raise UsageError(f"--gains: {path} is not a text file") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as error:

@@ -442,7 +442,10 @@ def _bag_file_paths(folder: str, metadata: dict | None) -> list[str]:
         storage = metadata.get("storage_identifier", layout.STORAGE_IDENTIFIER)
         if storage != layout.STORAGE_IDENTIFIER:
             raise BagError(f"Bag '{folder}' uses storage '{storage}'; only 'mcap' is supported here.")
-        paths = [os.path.join(folder, p) for p in metadata.get("relative_file_paths") or []]
+        relative = metadata.get("relative_file_paths") or []
+        if not isinstance(relative, list) or not all(isinstance(p, str) for p in relative):
+            raise BagError(f"Bag '{folder}': relative_file_paths in {layout.METADATA_FILE} is not a list of file names.")
+        paths = [os.path.join(folder, p) for p in relative]
         missing = [p for p in paths if not os.path.isfile(p)]
         if missing:
             raise BagError(f"Bag '{folder}' lists {missing[0]}, which does not exist.")
