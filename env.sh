@@ -21,8 +21,9 @@ case ":${LD_LIBRARY_PATH:-}:" in *":${_fxtsmc_venv}/lib:"*) ;; *)
 export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-# Fast DDS on the loopback only (docs/reliability.md); FXTSMC_DDS=system before sourcing turns it off.
-if [ "${FXTSMC_DDS:-loopback}" != system ] && [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]; then
+# Fast DDS on the loopback only, with this checkout's profile (docs/reliability.md);
+# FXTSMC_DDS=system before sourcing leaves Fast DDS to the environment (a profile of your own).
+if [ "${FXTSMC_DDS:-loopback}" != system ]; then
     export FASTRTPS_DEFAULT_PROFILES_FILE="${_fxtsmc_install}/fxtsmc_msgs_py/lib/python3.12/site-packages/fxtsmc_msgs_py/fxtsmc_loopback.xml"
 fi
 COLCON_CURRENT_PREFIX="${_fxtsmc_install}" . "${_fxtsmc_install}/local_setup.sh"
