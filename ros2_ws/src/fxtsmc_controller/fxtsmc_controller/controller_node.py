@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, UInt32
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_controller.gains import Gains, theorem_violations
@@ -36,10 +36,10 @@ from fxtsmc_controller.parameters import (
 )
 from fxtsmc_controller.sampled_law import Switching
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_msgs_py import rclpy_internals as internals
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_msgs_py.parameter_table import ParameterError, declare_table, integers_as_floats
+from fxtsmc_msgs_py.reset_epoch import stamp_rule_following_the_plant
 
 REFERENCE_BUFFER = fx.REFERENCE_DEPTH  # references kept while their joint state is on its way
 WARN_PERIOD_S = 2.0
@@ -77,7 +77,6 @@ class ControllerNode(Node):
         self._counters = dict(commands=0, bad_joint_states=0, bad_references=0, gain_updates=0)
         self._pending_state = None
         self._references = collections.OrderedDict()  # t_ns -> ReferenceMsgSample
-        self._stamps = fx.StampRule(take_epoch=self._take_epoch)  # over the states answered
         self._answered = None  # (state, command bytes) last answered: sent again when republished
         self._repeats = 0
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PARAMETERS, parameters))
@@ -90,7 +89,7 @@ class ControllerNode(Node):
         # subscriptions
         self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS, raw=True)
         self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS, raw=True)
-        self._epoch_sub = self.create_subscription(UInt32, fx.TOPIC_EPOCH, self._on_epoch, fx.EPOCH_QOS)
+        self._stamps = stamp_rule_following_the_plant(self)  # over the states answered
 
     def _build_law(self, gains, limit, law_choice):
         """The law for this node's joints (laws.law_for_robot: the exact model of a comparison
@@ -129,16 +128,6 @@ class ControllerNode(Node):
             return SetParametersResult(successful=False, reason=str(error))
         self._next = (gains, limit, self._check_theorem(gains), law, built)
         return SetParametersResult(successful=True)
-
-    def _on_epoch(self, msg: UInt32) -> None:
-        if self._stamps.heard(msg.data):
-            self.get_logger().info(f"the plant's reset epoch is {msg.data}")
-
-    def _take_epoch(self) -> None:
-        """The newest reset epoch still pending on its topic, taken now (the stamp rule asks)."""
-        msg = internals.take_latest(self._epoch_sub)
-        if msg is not None:
-            self._on_epoch(msg)
 
     def _new_run(self, t_ns: int) -> None:
         """The plant was reset (StampRule NEW_RUN): nothing of the last run is kept."""

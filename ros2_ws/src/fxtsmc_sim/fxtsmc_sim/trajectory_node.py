@@ -28,14 +28,13 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import UInt32
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_msgs_py import rclpy_internals as internals
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, declare_table, integers_as_floats
+from fxtsmc_msgs_py.reset_epoch import stamp_rule_following_the_plant
 from fxtsmc_sim.node_parameters import TRAJECTORY_PARAMETERS, horizon_ns
 from fxtsmc_sim.scenarios import get_scenario
 
@@ -65,8 +64,7 @@ class TrajectoryNode(Node):
         self._horizon_ns = horizon_ns(self._horizon_s, self._lead_ns)
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(TRAJECTORY_PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        # the last clock tick handled and the plant's reset epoch (the stamp rule); the last stamp sent ahead
-        self._ticks = fx.StampRule(take_epoch=self._take_epoch)
+        # the last stamp sent ahead (the last tick handled and the reset epoch: the stamp rule, below)
         self._ahead_ns = None
         self._refused_ticks = 0
         self._joints = scenario.robot.joint_names
@@ -75,7 +73,7 @@ class TrajectoryNode(Node):
         self._reference_pub = self.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
         # subscriptions
         self.create_subscription(Clock, fx.TOPIC_CLOCK, self._on_clock, fx.LOOP_QOS, raw=True)
-        self._epoch_sub = self.create_subscription(UInt32, fx.TOPIC_EPOCH, self._on_epoch, fx.EPOCH_QOS)
+        self._ticks = stamp_rule_following_the_plant(self)  # the last tick handled, the reset epoch
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Validate, then apply from the next clock tick (scenario and time_grid_hz are
@@ -88,16 +86,6 @@ class TrajectoryNode(Node):
         self._lead_ns = fx.time_to_ns(self._lead_s)
         self._horizon_ns = horizon_ns(self._horizon_s, self._lead_ns)
         return SetParametersResult(successful=True)
-
-    def _on_epoch(self, msg: UInt32) -> None:
-        if self._ticks.heard(msg.data):
-            self.get_logger().info(f"the plant's reset epoch is {msg.data}")
-
-    def _take_epoch(self) -> None:
-        """The newest reset epoch still pending on its topic, taken now (the stamp rule asks)."""
-        msg = internals.take_latest(self._epoch_sub)
-        if msg is not None:
-            self._on_epoch(msg)
 
     def _on_clock(self, raw: bytes) -> None:
         t_ns = wire.clock_ns(raw)
