@@ -27,7 +27,7 @@ from conftest import fresh_domain_id, spin_until
 from fxtsmc_msgs_py import interface as fx
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-DURATION_S = 0.5  # sim time: 500 lockstep steps, so 500 to 501 messages on every loop topic
+DURATION_S = 0.5  # sim time: 500 lockstep steps, so 500 to 501 messages (or points) on every loop topic
 CONTROL_RATE_HZ = 1000.0
 LOOP_TOPICS = (fx.TOPIC_JOINT_STATES, fx.TOPIC_REFERENCE, fx.TOPIC_COMMANDS, fx.TOPIC_DIAGNOSTICS,
                fx.TOPIC_PERTURBATION, fx.TOPIC_CLOCK)
@@ -110,11 +110,18 @@ def readme_snippet() -> str:
 
 
 def test_our_reader_decodes_every_loop_topic(ours):
-    # one message per lockstep step on each loop topic, and the state at the horizon too:
-    # 500 steps of 1 ms, with the answer to the horizon state possibly after the recorder stopped
+    # one message (a point, in the windows of /reference and /perturbation) per lockstep step on
+    # each loop topic, and the state at the horizon too: 500 steps of 1 ms, with the answer to the
+    # horizon state possibly after the recorder stopped; /clock at 100 Hz, the horizon a tick
     steps = round(DURATION_S * CONTROL_RATE_HZ)
+    points = {fx.TOPIC_REFERENCE: lambda m: len(m.points),
+              fx.TOPIC_PERTURBATION: lambda m: fx.decode_blocks(m)["t"].size}
     for topic in LOOP_TOPICS:
-        assert steps <= len(ours.get(topic, ())) <= steps + 1, topic
+        count = sum(points.get(topic, lambda m: 1)(message) for _, _, message in ours.get(topic, ()))
+        if topic == fx.TOPIC_CLOCK:
+            assert count == steps // 10 + 1, topic
+        else:
+            assert steps <= count <= steps + 1, topic
 
 
 def test_mcap_ros2_decodes_every_message_to_our_values(bringup_bag, ours):
@@ -173,8 +180,10 @@ def test_every_reference_ends_with_its_last_field(ours):
     from fxtsmc_msgs_py.wire import cdr_padding
 
     for k, (_, raw, message) in enumerate(ours[fx.TOPIC_REFERENCE]):
-        _, end = cdr_padding(message)  # where time_from_start, the last field, ends
-        assert len(raw) == end == len(serialize_message(message)) - OLD_REFERENCE_EXTRA_BYTES, k
+        _, end = cdr_padding(message)  # where the last point's time_from_start, the last field, ends
+        assert len(raw) == end, k
+        if len(message.points) == 1:  # as the bags before issue 15 held them, less their extra bytes
+            assert end == len(serialize_message(message)) - OLD_REFERENCE_EXTRA_BYTES, k
 
 
 @pytest.fixture(scope="module")

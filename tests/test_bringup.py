@@ -197,15 +197,31 @@ def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
     for key in METRIC_KEYS:
         assert result[key] == live[key], key
     # Every topic of the graph: states 0..10 000 and an answer to each (the answer to the
-    # horizon state is recorded, never applied, and left out of the metrics); the references are
-    # sent a step ahead, but none past the horizon, so one per state. (A state the plant
+    # horizon state is recorded, never applied, and left out of the metrics); the reference and
+    # τ_p in windows holding one point per state, none past the horizon; /clock at the plant's
+    # clock_rate_hz (100 Hz: every 10th state, the last one among them). (A state the plant
     # republishes, when no answer came within its republish_timeout_s, adds one of each; the
     # stamps are checked in test_the_demo_run_holds_the_in_process_floats_bit_for_bit.)
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import JointTrajectory
+
+    from fxtsmc_msgs_py import interface as fx
+    from fxtsmc_tools.bag.storage import open_bag
+
     counts = result["message_counts"]
-    for topic in ("/fxtsmc_controller/diagnostics", "/effort_controller/commands", "/joint_states", "/reference",
-                  "/clock", "/perturbation"):
-        assert counts[topic] == STEPS + 1 or (counts[topic] > STEPS + 1 and "republishing" in err), (
-            topic, counts[topic])
+    republished = "republishing" in err
+    points = {"/reference": 0, "/perturbation": 0}  # in all the windows of each
+    for message in open_bag(str(bag)).messages(list(points)):
+        points[message.topic] += (len(deserialize_message(message.data, JointTrajectory).points)
+                                  if message.topic == "/reference" else
+                                  fx.decode_blocks(deserialize_message(message.data, Float64MultiArray))["t"].size)
+    for topic, count in points.items():
+        assert count == STEPS + 1 or (count > STEPS + 1 and republished), (topic, count)
+    assert counts["/reference"] < STEPS // 50 and counts["/perturbation"] == STEPS // 10 + 1  # windows
+    for topic in ("/fxtsmc_controller/diagnostics", "/effort_controller/commands", "/joint_states"):
+        assert counts[topic] == STEPS + 1 or (counts[topic] > STEPS + 1 and republished), (topic, counts[topic])
+    assert counts["/clock"] == STEPS // 10 + 1 or (counts["/clock"] > STEPS // 10 + 1 and republished), counts["/clock"]
     assert "/parameter_events" in counts
     parameters = yaml.safe_load((bag / "parameters.yaml").read_text())
     assert parameters["fxtsmc_controller"]["ros__parameters"]["k_s"] == [200.0, 100.0, 35.0]

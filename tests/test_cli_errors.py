@@ -77,7 +77,7 @@ def small_bag(folder: Path, payload: bytes | None = None) -> Path:
     for k in range(1001):
         message = fx.diagnostics_msg(t=k / 100, e=zeros, e_dot=zeros, s=zeros, tau=zeros, k=1.0, theorem_ok=1.0,
                                      law="fxtsmc", switching="explicit", commands=float(k + 1),
-                                     bad_joint_states=0.0, bad_references=0.0, gain_updates=0.0)
+                                     bad_joint_states=0.0, bad_references=0.0, unreferenced_states=0.0, gain_updates=0.0)
         writer.write(fx.TOPIC_DIAGNOSTICS, payload or serialize_message(message), log_time_ns=10**9 + k * 10**7)
     writer.close()
     return folder

@@ -112,6 +112,12 @@ def announce_epoch(executor, epoch_pub, epoch: int) -> None:
     assert epoch_pub.wait_for_all_acked(Duration(seconds=DEADLINE_S)), f"epoch {epoch} not acknowledged"
 
 
+def points_ns(msg: JointTrajectory) -> list[int]:
+    """The sim times (ns) of a reference window's points: its stamp plus each time_from_start."""
+    start = fx.ns_from_stamp(msg.header.stamp)
+    return [start + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec for p in msg.points]
+
+
 def log_lines(path: Path, text: str) -> list[str]:
     """The lines of a node's log (stdout and stderr) that contain `text`."""
     return [line for line in path.read_text(errors="replace").splitlines() if text in line]
@@ -131,9 +137,11 @@ def past_the_warning_throttle(executor) -> None:
     spin_until(executor, lambda: False, WARN_PERIOD_S)
 
 
-@pytest.mark.parametrize("physics_rate_hz, lead_s", [(RATE_HZ, 0.0), (10 * RATE_HZ, 1.0 / RATE_HZ)],
-                         ids=["physics-1kHz", "physics-10kHz-reference-ahead"])
-def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path, physics_rate_hz, lead_s):
+@pytest.mark.parametrize("physics_rate_hz, window_s, clock_rate_hz", [
+    (RATE_HZ, 0.1, 100.0), (10 * RATE_HZ, 1.0 / RATE_HZ, RATE_HZ)],
+    ids=["physics-1kHz-windows-of-100", "physics-10kHz-one-point-windows-a-tick-per-state"])
+def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path, physics_rate_hz, window_s,
+                                                       clock_rate_hz):
     node, executor = probe
     states, diagnostics = {}, {}
     diagnostics_sub = node.create_subscription(
@@ -151,13 +159,14 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path,
                                "--params-file", str(PAPER_YAML)))
         # time_grid_hz = physics rate: the reference is sampled at step·(1/f), as in-process.
         processes.append(start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
-                               "-p", f"time_grid_hz:={physics_rate_hz}", "-p", f"lead_s:={lead_s}"))
+                               "-p", f"time_grid_hz:={physics_rate_hz}", "-p", f"window_s:={window_s}"))
         # min_subscribers 2: state 0 goes out once the plant's writer has matched the
         # controller's reader and this probe's, so the probe misses no state from t = 0.
         processes.append(start("fxtsmc_sim.plant_node", ros_env, tmp_path,
                                "-p", "scenario:=paper68", "-p", f"physics_rate_hz:={physics_rate_hz}",
                                "-p", f"control_rate_hz:={rate}", "-p", f"duration_s:={DURATION_S}",
-                               "-p", "autostart:=false", "-p", "min_subscribers:=2"))
+                               "-p", f"clock_rate_hz:={clock_rate_hz}", "-p", "autostart:=false",
+                               "-p", "min_subscribers:=2"))
         # The probe's warm-up writers matched at the controller (/joint_states: the probe's own
         # subscription counts too) ...
         assert spin_until(executor, lambda: state_pub.get_subscription_count() >= 2
@@ -510,48 +519,127 @@ def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, r
     assert "torque zeroed by the watchdog (watchdog trips so far: 1)" in log
 
 
-def test_trajectory_sends_the_next_reference_ahead_and_again_on_a_repeated_tick(probe, ros_env, tmp_path):
-    """lead_s: each clock tick brings the reference one control period ahead (none past
-    horizon_s); the tick's own reference only when it was not sent ahead (first tick, a
-    republished tick, a reset: a new epoch, announced by the probe as the plant does)."""
+def test_trajectory_sends_windows_ahead_and_again_on_a_repeated_tick(probe, ros_env, tmp_path):
+    """window_s: at a tick t, windows of the reference go out until the points sent reach
+    t + window_s (none past horizon_s); a republished tick brings the points from t on again;
+    a reset (a new epoch, announced by the probe as the plant does) starts afresh. Every point is
+    the scenario's reference at its grid time, bit for bit."""
     node, executor = probe
     references = []
     node.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, references.append, fx.STREAM_QOS)
     clock_pub = node.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
     epoch_pub = node.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
     process = start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
-                    "-p", f"time_grid_hz:={RATE_HZ}", "-p", f"lead_s:={1.0 / RATE_HZ}", "-p", "horizon_s:=0.003")
+                    "-p", f"time_grid_hz:={RATE_HZ}", "-p", "window_s:=0.001")
+    set_client = node.create_client(SetParameters, "/fxtsmc_trajectory/set_parameters")
     ms = 1_000_000
 
-    def stamps(messages):
-        return [fx.ns_from_stamp(m.header.stamp) for m in messages]
+    def windows(messages):  # the point times of each message
+        return [points_ns(m) for m in messages]
 
     try:
         assert spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1, DEADLINE_S)
-        # Warm-up ticks from 1000 s on, past horizon_s: each brings its own reference and none
-        # ahead, and each is a new tick, so the sequence below starts as if from a first tick.
+        # Warm-up ticks from 1000 s on, 1 ms apart, windows of one point: the first tick brings two,
+        # each later one the point 1 ms after it.
         warm_up(executor, lambda t_ns: clock_pub.publish(fx.clock_msg(t_ns)),
-                lambda: [{ns for ns in stamps(references) if ns >= WARM_UP_NS}])
+                lambda: [{w[0] - ms for w in windows(references) if w[0] >= WARM_UP_NS + ms}])
         warm = len(references)
-        assert all(ns >= WARM_UP_NS for ns in stamps(references)) and stamps(references) == sorted(stamps(references))
-        # (epoch announced first, tick) -> the stamps it must bring, in order: a new epoch and back
-        # to 0 (a first tick), next, republished, next, nothing ahead past horizon_s = 3 ms,
-        # reset, and a last tick whose answer shows that nothing unexpected came before it (one
-        # writer: delivered in order).
-        sequence = ((1, 0, [0, ms]), (None, ms, [2 * ms]), (None, ms, [ms, 2 * ms]), (None, 2 * ms, [3 * ms]),
-                    (None, 3 * ms, []), (2, 0, [0, ms]), (None, ms, [2 * ms]))
+        for name, value in (("window_s", 0.002), ("horizon_s", 0.005)):  # applied from the next tick
+            assert set_parameter(executor, set_client, name, value).successful
+        # (epoch announced first, tick) -> the windows it must bring, in order: a new epoch and back
+        # to 0 (a first tick), a tick inside the points sent, the next, the same tick republished,
+        # a tick past the horizon (nothing), a reset, and a last tick whose windows show that
+        # nothing unexpected came before them (one writer: delivered in order).
+        sequence = ((1, 0, [[0, ms], [2 * ms, 3 * ms]]), (None, ms, []), (None, 2 * ms, [[4 * ms, 5 * ms]]),
+                    (None, 2 * ms, [[2 * ms, 3 * ms, 4 * ms, 5 * ms]]), (None, 3 * ms, []),
+                    (2, 0, [[0, ms], [2 * ms, 3 * ms]]), (None, 2 * ms, [[4 * ms, 5 * ms]]))
         expected = warm
         for epoch, tick_ns, brings in sequence:
             if epoch is not None:
                 announce_epoch(executor, epoch_pub, epoch)
             clock_pub.publish(fx.clock_msg(tick_ns))
             expected += len(brings)
-            assert spin_until(executor, lambda: len(references) >= expected, DEADLINE_S), tick_ns
-        assert stamps(references[warm:]) == [ns for _, _, brings in sequence for ns in brings]
-        for msg in references:  # each the scenario's reference at its grid time, bit for bit
-            t_ns = fx.ns_from_stamp(msg.header.stamp)
-            sample = REFERENCE.sample(round(t_ns * RATE_HZ / 1e9) * (1.0 / RATE_HZ))
-            assert list(msg.points[0].positions) == sample.q_d.tolist()
-            assert list(msg.points[0].velocities) == sample.q_dot_d.tolist()
+            if brings:
+                assert spin_until(executor, lambda: len(references) >= expected, DEADLINE_S), tick_ns
+        assert windows(references[warm:]) == [w for _, _, brings in sequence for w in brings]
+        for msg in references:  # each point the scenario's reference at its grid time, bit for bit
+            for point, t_ns in zip(msg.points, points_ns(msg)):
+                sample = REFERENCE.sample(round(t_ns * RATE_HZ / 1e9) * (1.0 / RATE_HZ))
+                assert list(point.positions) == sample.q_d.tolist()
+                assert list(point.velocities) == sample.q_dot_d.tolist()
+                assert list(point.accelerations) == sample.q_ddot_d.tolist()
     finally:
         stop([process])
+
+
+def test_the_controller_evaluates_the_reference_at_joint_states_off_the_control_grid(probe, ros_env, tmp_path):
+    """A plant that is not ours (gz_ros2_control, mujoco, hardware): joint states at its own
+    times, a /clock at 100 Hz. The trajectory node serves windows from the clock; the controller
+    answers every state with the law at the reference interpolated at the state's own time
+    (equal, to rounding, to the reference itself there), counts and warns about a state no
+    reference covers, and makes a state past the points held wait for the next window."""
+    node, executor = probe
+    diagnostics = []
+    diagnostics_sub = node.create_subscription(
+        Float64MultiArray, fx.TOPIC_DIAGNOSTICS, lambda m: diagnostics.append(fx.decode_blocks(m)), fx.STREAM_QOS)
+    windows = []
+    node.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, lambda m: windows.append(points_ns(m)),
+                             fx.STREAM_QOS)
+    state_pub = node.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.STREAM_QOS)
+    clock_pub = node.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
+    epoch_pub = node.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
+    limit = np.array([1000.0, 800.0, 500.0])  # config/paper.yaml's torque_limit
+    processes = [start("fxtsmc_controller.controller_node", ros_env, tmp_path, "--params-file", str(PAPER_YAML)),
+                 start("fxtsmc_sim.trajectory_node", ros_env, tmp_path)]  # defaults: windows of 0.1 s at 1 kHz
+    ms = 1_000_000
+
+    def state(t_ns, offset=(1e-3, -2e-3, 5e-4)):
+        """A state near the reference at t_ns (τ not saturated: every term of the law shows)."""
+        q_d, q_dot_d = REFERENCE.sample(t_ns / 1e9)[:2]
+        return q_d + np.array(offset), q_dot_d
+
+    def publish(t_ns):
+        state_pub.publish(fx.joint_state_msg(JOINTS, *state(t_ns), np.zeros(3), t_ns))
+
+    def answered():
+        return {fx.time_to_ns(b["t"][0]) for b in diagnostics}
+
+    try:
+        assert spin_until(executor, lambda: state_pub.get_subscription_count() >= 1
+                          and clock_pub.get_subscription_count() >= 1
+                          and diagnostics_sub.get_publisher_count() >= 1, DEADLINE_S)
+        # Warm-up: ticks and states at the same times from 1000 s on, until the controller answers
+        # (the trajectory's windows have reached it), then a new epoch: the test's run from 5 s.
+        warm_up(executor, lambda t_ns: (clock_pub.publish(fx.clock_msg(t_ns)), publish(t_ns)),
+                lambda: [{ns for ns in answered() if ns >= WARM_UP_NS}])
+        announce_epoch(executor, epoch_pub, 1)
+        diagnostics.clear()
+        clock_pub.publish(fx.clock_msg(5000 * ms))  # windows from 5 s to 5.2 s
+        assert spin_until(executor, lambda: any(w[0] == 5100 * ms for w in windows), DEADLINE_S)
+        publish(4995 * ms)  # before the first point held: no command, counted, warned
+        wait_for_log(executor, tmp_path / "controller_node.log",
+                     "no command for the state at t = 4.995000000 s: the reference held starts later, at "
+                     "t = 5.000000000 s (1 such states so far)")
+        # States every 1.37 ms from 5.0003 s: none on the 1 kHz grid. Each answered at its time.
+        times = [5000 * ms + 300_000 + k * 1_370_000 for k in range(40)]
+        for t_ns in times:
+            publish(t_ns)
+            assert spin_until(executor, lambda: t_ns in answered(), DEADLINE_S), t_ns
+        by_time = {fx.time_to_ns(b["t"][0]): b for b in diagnostics}
+        for t_ns in times:
+            expected = control_torque(*state(t_ns), *REFERENCE.sample(t_ns / 1e9)[:2], Gains(), limit).tau
+            assert np.allclose(by_time[t_ns]["tau"], expected, rtol=1e-9, atol=1e-9), t_ns
+            q_d = state(t_ns)[0] - by_time[t_ns]["e"]  # the reference the controller used
+            assert np.max(np.abs(q_d - REFERENCE.sample(t_ns / 1e9).q_d)) < 1e-12
+        assert by_time[times[-1]]["unreferenced_states"][0] == 1 and by_time[times[-1]]["bad_references"][0] == 0
+        # Past the points held (5.2 s): the state waits for the window the next tick brings (the
+        # controller never extrapolates), and is answered at its own time from it.
+        late_ns = 5250 * ms + 123
+        publish(late_ns)
+        clock_pub.publish(fx.clock_msg(5250 * ms))
+        assert spin_until(executor, lambda: late_ns in answered(), DEADLINE_S)
+        late = next(b for b in diagnostics if fx.time_to_ns(b["t"][0]) == late_ns)
+        assert np.max(np.abs(state(late_ns)[0] - late["e"] - REFERENCE.sample(late_ns / 1e9).q_d)) < 1e-12
+        assert late["unreferenced_states"][0] == 1
+    finally:
+        stop(processes)

@@ -84,16 +84,46 @@ def test_reference_round_trip():
         fx.reference_from_msg(msg, JOINTS)
 
 
+def test_reference_window_round_trip():
+    """A window: the stamp of its first point, time_from_start of each after it; read back in
+    another joint order; accelerations only when every point has them."""
+    t_ns = [2_000_000_000, 2_001_000_000, 3_500_000_007]
+    q = np.arange(9.0).reshape(3, 3)
+    msg = fx.reference_window_msg(JOINTS, t_ns, q, q + 10.0, q + 20.0)
+    assert fx.ns_from_stamp(msg.header.stamp) == t_ns[0]
+    assert [(p.time_from_start.sec, p.time_from_start.nanosec) for p in msg.points] == [(0, 0), (0, 1_000_000),
+                                                                                       (1, 500_000_007)]
+    window = fx.reference_window_from_msg(msg, ("joint3", "joint1", "joint2"))
+    assert window.t_ns == t_ns
+    assert window.q_d.tolist() == q[:, [2, 0, 1]].tolist() and window.q_ddot_d.tolist() == (q + 20.0)[:, [2, 0, 1]].tolist()
+    msg.points[1].accelerations = []
+    assert fx.reference_window_from_msg(msg, JOINTS).q_ddot_d is None
+
+
+@pytest.mark.parametrize("spoil, match", [
+    (lambda m: m.points.clear(), "expected 1 to 100000 points, got 0"),
+    (lambda m: setattr(m.points[1], "time_from_start", m.points[0].time_from_start), "increase strictly"),
+    (lambda m: setattr(m.points[1], "positions", [0.0, math.nan, 0.0]), "reference.positions: every entry must be finite"),
+    (lambda m: setattr(m.points[0], "velocities", [0.0, 0.0]), "reference.velocities"),
+    (lambda m: setattr(m, "joint_names", ["joint1", "joint2", "elbow"]), "unknown: \\['elbow'\\]"),
+])
+def test_bad_reference_windows_are_refused_with_the_reason(spoil, match):
+    msg = fx.reference_window_msg(JOINTS, [0, 1_000_000], np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)))
+    spoil(msg)
+    with pytest.raises(ValueError, match=match):
+        fx.reference_window_from_msg(msg, JOINTS)
+
+
 def test_diagnostics_are_self_describing():
     blocks = dict(t=0.001, e=[1.0, 2.0, 3.0], e_dot=[4.0, 5.0, 6.0], s=[7.0, 8.0, 9.0],
                   tau=[-1.0, -2.0, -3.0], k=2.5, theorem_ok=1.0, law="ntsm", switching="implicit", commands=1.0,
-                  bad_joint_states=0.0, bad_references=0.0, gain_updates=0.0)
+                  bad_joint_states=0.0, bad_references=0.0, unreferenced_states=0.0, gain_updates=0.0)
     msg = fx.diagnostics_msg(**blocks)
     # law and switching by name, in the label (a block of no entries), never by position
     assert [dim.label for dim in msg.layout.dim] == [
         {"law": "law=ntsm", "switching": "switching=implicit"}.get(label, label) for label in fx.DIAGNOSTIC_BLOCKS]
-    assert [dim.size for dim in msg.layout.dim] == [1, 3, 3, 3, 3, 1, 1, 0, 0, 1, 1, 1, 1]
-    assert len(msg.data) == 19  # t, 4 × 3 joint entries, k, theorem_ok and the 4 counters
+    assert [dim.size for dim in msg.layout.dim] == [1, 3, 3, 3, 3, 1, 1, 0, 0, 1, 1, 1, 1, 1]
+    assert len(msg.data) == 20  # t, 4 × 3 joint entries, k, theorem_ok and the 5 counters
     decoded = fx.decode_blocks(msg)
     assert list(decoded) == list(fx.DIAGNOSTIC_BLOCKS)
     for label, value in blocks.items():
@@ -134,6 +164,11 @@ def test_named_blocks_are_read_by_a_label_split_and_old_positions_by_the_frozen_
 def test_perturbation_blocks():
     decoded = fx.decode_blocks(fx.perturbation_msg([3.0, 2.0, 1.0], 2_000_000_000))
     assert decoded["t"].tolist() == [2.0] and decoded["tau_p"].tolist() == [3.0, 2.0, 1.0]
+    # A window: m times, m rows of τ_p one after the other (n = size / m).
+    window = fx.decode_blocks(fx.blocks_msg(fx.perturbation_blocks([0, 1_000_000], [[1.0, 2.0], [3.0, 4.0]])))
+    assert window["t"].tolist() == [0.0, 0.001] and window["tau_p"].reshape(2, -1).tolist() == [[1.0, 2.0], [3.0, 4.0]]
+    with pytest.raises(ValueError, match="one row of equal size per time"):
+        fx.perturbation_blocks([0, 1], [[1.0, 2.0], [3.0]])
 
 
 def test_qos_is_reliable_keep_last():

@@ -16,6 +16,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import SetParameters
@@ -31,7 +32,7 @@ from fxtsmc_controller.parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py.parameter_table import ParameterSpec, check_value, check_values, descriptor
 from fxtsmc_sim.node_parameters import (
-    PLANT_PARAMETERS, TRAJECTORY_PARAMETERS, horizon_ns, mode_rule, plant_rates_rule,
+    PLANT_PARAMETERS, TRAJECTORY_PARAMETERS, mode_rule, plant_rates_rule,
 )
 from fxtsmc_sim.scenarios import SCENARIOS
 
@@ -59,8 +60,8 @@ def test_every_table_declares_each_name_once_and_its_defaults_pass_its_own_check
 def test_read_only_is_what_a_running_node_could_not_honour():
     plant_read_only = {s.name for s in PLANT_PARAMETERS if s.read_only}
     assert plant_read_only == {"scenario", "physics_rate_hz", "control_rate_hz", "mode", "duration_s",
-                               "min_subscribers", "autostart"}
-    assert {s.name for s in TRAJECTORY_PARAMETERS if s.read_only} == {"scenario", "time_grid_hz"}
+                               "clock_rate_hz", "min_subscribers", "autostart"}
+    assert {s.name for s in TRAJECTORY_PARAMETERS if s.read_only} == {"scenario", "time_grid_hz", "control_rate_hz"}
 
 
 def test_descriptors_come_from_the_table():
@@ -101,8 +102,8 @@ def test_good_values_pass_and_come_out_as_the_node_uses_them():
                                               "use_sim_time": "not ours"})
     assert checked == {"physics_rate_hz": 10000.0, "mode": "free", "perturbation": False}
     assert isinstance(checked["physics_rate_hz"], float)  # `-p physics_rate_hz:=10000` is an integer
-    lead = {s.name: s for s in TRAJECTORY_PARAMETERS}["lead_s"]
-    assert check_value(lead, 0.0) is None and check_value(lead, -1e-3).startswith("lead_s: must be a finite number >= 0")
+    window = {s.name: s for s in TRAJECTORY_PARAMETERS}["window_s"]
+    assert check_value(window, 0.5) is None and check_value(window, 0.0).startswith("window_s: must be a finite number > 0")
     array = ParameterSpec("k", "double_array", (1.0,), "", (0.0, math.inf), "an array")
     assert check_value(array, [1, 2.5, math.inf]) is None
     assert check_value(array, [1.0, -1.0]) == "k: every entry must be >= 0, got [1.0, -1.0]"
@@ -119,8 +120,12 @@ def test_cross_field_rules():
     assert mode_rule("watchdog_timeout_s", "lockstep") == (
         "watchdog_timeout_s: acts in free mode only, and this plant runs lockstep (mode is read-only)")
     assert mode_rule("republish_timeout_s", "free").startswith("republish_timeout_s: acts in lockstep mode only")
-    # The trajectory's horizon: half a lead of slack; 0 for none (as before the table).
-    assert horizon_ns(0.0, 1_000_000) is None and horizon_ns(0.3, 1_000_000) == 300_500_000
+    # The trajectory's point times: the plant's floats, step · (1/physics rate), as in-process.
+    from fxtsmc_sim.trajectory_node import point_times
+
+    in_process = np.arange(1200) * 10 * (1.0 / 10000.0)  # closed_loop: arange(m) · substeps · time_step
+    assert point_times(200, 1000, 1000.0, 10000.0).tobytes() == in_process[200:].tobytes()
+    assert point_times(3, 2, 1000.0, 0.0).tolist() == [3 * (1.0 / 1000.0), 4 * (1.0 / 1000.0)]  # no grid
     assert set(SCENARIOS) == set({s.name: s for s in PLANT_PARAMETERS}["scenario"].choices)
 
 
@@ -187,8 +192,8 @@ def _assert_refused(env, node: str, name: str, value: str, reason: str) -> None:
      "whole multiple of the control rate (300 Hz)"),
     ("fxtsmc_sim", "plant", "mode:=fast",
      "fxtsmc_plant: parameter refused: mode: must be one of lockstep, free, got 'fast'"),
-    ("fxtsmc_sim", "trajectory", "lead_s:=-1.0",
-     "fxtsmc_trajectory: parameter refused: lead_s: must be a finite number >= 0 s, got -1.0"),
+    ("fxtsmc_sim", "trajectory", "window_s:=-1.0",
+     "fxtsmc_trajectory: parameter refused: window_s: must be a finite number > 0 s, got -1.0"),
     ("fxtsmc_controller", "controller", "law:=pid",
      "fxtsmc_controller: parameter refused: law: must be one of "),
 ])
@@ -202,64 +207,71 @@ def test_a_bad_parameter_at_start_up_is_one_line_and_exit_2(ros_env, package, ex
     assert len(stderr.splitlines()) == 1 and stderr.startswith(line), stderr  # no traceback
 
 
-def test_trajectory_node_applies_lead_and_horizon_and_refuses_the_rest(ros_env, probe):
+def test_trajectory_node_applies_window_and_horizon_and_refuses_the_rest(ros_env, probe):
     node, executor = probe
     run = _run_node(ros_env, "fxtsmc_sim", "trajectory")
     try:
-        stamps = []
+        windows = []  # (first point's stamp, point count) of each /reference message
         node.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE,
-                                 lambda msg: stamps.append(fx.ns_from_stamp(msg.header.stamp)), fx.REFERENCE_QOS)
+                                 lambda msg: windows.append((fx.ns_from_stamp(msg.header.stamp), len(msg.points))),
+                                 fx.REFERENCE_QOS)
         clock = node.create_publisher(Clock, fx.TOPIC_CLOCK, fx.LOOP_QOS)
+        s = 1_000_000_000
 
-        def tick(t_ns: int, last_answer_ns: int | None = None) -> None:
-            """A clock tick, and the wait for its last answer: the node keeps one tick (LOOP_QOS),
-            so the next goes out only once this one was taken; its answers come in order."""
+        def tick(t_ns: int, last_stamp_ns: int | None = None) -> None:
+            """A clock tick, and the wait for the last window it brings: the node keeps one tick
+            (LOOP_QOS), so the next goes out only once this one was taken; windows come in order."""
             clock.publish(fx.clock_msg(t_ns))
-            expected = t_ns if last_answer_ns is None else last_answer_ns
-            assert spin_until(executor, lambda: expected in stamps), f"no reference at {expected} ns"
+            if last_stamp_ns is not None:
+                assert spin_until(executor, lambda: last_stamp_ns in [w[0] for w in windows]), (
+                    f"no window from {last_stamp_ns} ns")
 
-        # Readiness by a first answer: ticks (1 ms apart) until a reference comes back.
-        t_ns = 1_000_000
-        while not spin_until(executor, lambda: stamps, 0.25):
+        # Readiness by a first answer: ticks 1 s apart (each past the points sent: windows from it).
+        t_ns = s
+        while not spin_until(executor, lambda: windows, 0.25):
             assert run.poll() is None, f"the node ended with {run.returncode}"
-            t_ns += 1_000_000
+            t_ns += s
             clock.publish(fx.clock_msg(t_ns))
-        assert spin_until(executor, lambda: t_ns in stamps)  # the last warm-up answer: none in flight
-        # lead_s 0 (the default): each tick t gives the reference at t alone.
-        stamps.clear()
-        tick(2_000_000_000)
-        tick(2_001_000_000)  # a later message that must come next: nothing else in between
-        assert stamps == [2_000_000_000, 2_001_000_000]
-        # lead_s applied (by `ros2 param set`, as a user types it): the next tick also sends t + lead.
-        accepted = _param(ros_env, "set", TRAJECTORY, "lead_s", "0.5")
+        # The defaults (window_s 0.1 s at 1 kHz): a first tick brings two windows of 100 points.
+        assert spin_until(executor, lambda: t_ns + s // 10 in [w[0] for w in windows])  # the last tick's second
+        windows.clear()
+        tick(100 * s, last_stamp_ns=100 * s + s // 10)
+        tick(100 * s + s // 20)  # 50 ms on: inside the points sent, nothing
+        tick(100 * s + s // 10, last_stamp_ns=100 * s + s // 5)  # 100 ms on: the next window
+        assert windows == [(100 * s, 100), (100 * s + s // 10, 100), (100 * s + s // 5, 100)]
+        # window_s applied (by `ros2 param set`, as a user types it): windows of 500 points.
+        accepted = _param(ros_env, "set", TRAJECTORY, "window_s", "0.5")
         assert accepted.stdout.strip() == "Set parameter successful", accepted
-        stamps.clear()
-        tick(3_000_000_000, last_answer_ns=3_500_000_000)
-        assert stamps == [3_000_000_000, 3_500_000_000]
-        # horizon_s applied: nothing is sent ahead past it (10 s + half a lead).
-        assert _set(node, executor, TRAJECTORY, "horizon_s", 10.0).successful
-        stamps.clear()
-        tick(9_000_000_000, last_answer_ns=9_500_000_000)  # 9.5 s: ahead, within the horizon
-        tick(9_800_000_000)  # 10.3 s would be past it: only 9.8 s
-        tick(100_000_000_000)  # must come next
-        assert stamps == [9_000_000_000, 9_500_000_000, 9_800_000_000, 100_000_000_000]
+        windows.clear()
+        tick(200 * s, last_stamp_ns=200 * s + s // 2)
+        assert windows == [(200 * s, 500), (200 * s + s // 2, 500)]
+        # horizon_s applied: no point past it (300.2 s: one window of 201 points, and no more).
+        assert _set(node, executor, TRAJECTORY, "horizon_s", 300.2).successful
+        windows.clear()
+        tick(300 * s, last_stamp_ns=300 * s)
+        tick(301 * s)
+        assert _set(node, executor, TRAJECTORY, "horizon_s", 0.0).successful
+        tick(400 * s, last_stamp_ns=400 * s + s // 2)  # must come next
+        assert windows == [(300 * s, 201), (400 * s, 500), (400 * s + s // 2, 500)]
         # Refusals name the parameter and the rule; read-only ones are refused as read-only.
-        _assert_refused(ros_env, TRAJECTORY, "lead_s", "-1.0", "lead_s: must be a finite number >= 0 s, got -1.0")
+        _assert_refused(ros_env, TRAJECTORY, "window_s", "0.0", "window_s: must be a finite number > 0 s, got 0.0")
         _assert_refused(ros_env, TRAJECTORY, "scenario", "nope", "read-only parameter: scenario")
-        for name, value, reason in [("lead_s", "soon", "lead_s: must be a real number, got 'soon'"),
+        for name, value, reason in [("window_s", "soon", "window_s: must be a real number, got 'soon'"),
                                     ("horizon_s", -5.0, "horizon_s: must be a finite number >= 0 s"),
-                                    ("time_grid_hz", 10000.0, "Trying to set a read-only parameter: time_grid_hz")]:
+                                    ("time_grid_hz", 10000.0, "Trying to set a read-only parameter: time_grid_hz"),
+                                    ("control_rate_hz", 500.0,
+                                     "Trying to set a read-only parameter: control_rate_hz")]:
             result = _set(node, executor, TRAJECTORY, name, value)
             assert not result.successful and reason in result.reason, result
-        # And the lead refused changed nothing: still 0.5 s ahead. (Back to 4 s after 100 s: time
+        # And the window refused changed nothing: still 500 points. (Back to 4 s after 400 s: time
         # goes back only under a new reset epoch, announced as the plant's ~/reset does.)
         epoch = node.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
         assert spin_until(executor, lambda: epoch.get_subscription_count() >= 1)
         epoch.publish(UInt32(data=1))
         assert epoch.wait_for_all_acked(Duration(seconds=DEADLINE_S))
-        stamps.clear()
-        tick(4_000_000_000, last_answer_ns=4_500_000_000)
-        assert stamps == [4_000_000_000, 4_500_000_000]
+        windows.clear()
+        tick(4 * s, last_stamp_ns=4 * s + s // 2)
+        assert windows == [(4 * s, 500), (4 * s + s // 2, 500)]
     finally:
         _stop(run)
 

@@ -30,7 +30,7 @@ def _numbers(k: int) -> dict:
 
 
 def _counters(k: int) -> dict:
-    return dict(commands=float(k + 1), bad_joint_states=0.0, bad_references=0.0, gain_updates=0.0)
+    return dict(commands=float(k + 1), bad_joint_states=0.0, bad_references=0.0, unreferenced_states=0.0, gain_updates=0.0)
 
 
 def old_layout_message(k: int, law_index: int, switching_index: int):

@@ -198,7 +198,7 @@ def test_a_plant_reset_starts_controller_and_trajectory_from_t_0_and_the_run_rep
     try:
         processes.append(start("fxtsmc_controller.controller_node", ros_env, tmp_path, "--params-file", str(PAPER_YAML)))
         processes.append(start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
-                               "-p", f"time_grid_hz:={rate}", "-p", f"lead_s:={1.0 / rate}"))
+                               "-p", f"time_grid_hz:={rate}"))
         processes.append(start("fxtsmc_sim.plant_node", ros_env, tmp_path,
                                "-p", "scenario:=paper68", "-p", f"physics_rate_hz:={rate}", "-p", f"control_rate_hz:={rate}",
                                "-p", f"duration_s:={RESET_DURATION_S}", "-p", "autostart:=false",
@@ -268,26 +268,37 @@ def test_trajectory_refuses_time_going_back_without_a_reset(probe, ros_env, tmp_
     clock_pub = node.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
     epoch_pub = node.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
     log = tmp_path / "trajectory_node.log"
-    process = start("fxtsmc_sim.trajectory_node", ros_env, tmp_path, "-p", "time_grid_hz:=1000.0")
+    # Windows of one point: each tick after the first brings the point 1 ms after it.
+    process = start("fxtsmc_sim.trajectory_node", ros_env, tmp_path, "-p", "time_grid_hz:=1000.0",
+                    "-p", "window_s:=0.001")
 
     def stamps():
         return [fx.ns_from_stamp(m.header.stamp) for m in references]
 
     try:
         assert spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1, DEADLINE_S)
-        last_ns = warm_up(executor, lambda t_ns: clock_pub.publish(fx.clock_msg(t_ns)), lambda: [set(stamps())])
+        last_ns = warm_up(executor, lambda t_ns: clock_pub.publish(fx.clock_msg(t_ns)),
+                          lambda: [{ns - MS for ns in stamps()}])
         heard = len(references)
         clock_pub.publish(fx.clock_msg(last_ns - MS))
         lines = wait_for_log(executor, log, TICK_REFUSED)
         assert (f"clock tick refused (1 so far): stamp {(last_ns - MS) / 1e9:.9f} s is older than the last one "
                 f"handled ({last_ns / 1e9:.9f} s), and the plant's reset epoch has not changed (none heard)") in lines[0]
         clock_pub.publish(fx.clock_msg(last_ns + MS))
-        assert spin_until(executor, lambda: last_ns + MS in stamps(), DEADLINE_S)
-        assert stamps()[heard:] == [last_ns + MS]  # nothing for the refused tick (one writer: in order)
+        assert spin_until(executor, lambda: last_ns + 2 * MS in stamps(), DEADLINE_S)
+        assert stamps()[heard:] == [last_ns + 2 * MS]  # nothing for the refused tick (one writer: in order)
         announce_epoch(executor, epoch_pub, 1)  # a reset: now time may go back
         clock_pub.publish(fx.clock_msg(0))
-        assert spin_until(executor, lambda: 0 in stamps(), DEADLINE_S)
-        assert stamps()[heard:] == [last_ns + MS, 0]
+        assert spin_until(executor, lambda: MS in stamps(), DEADLINE_S)
+        assert stamps()[heard:] == [last_ns + 2 * MS, 0, MS]  # a first tick again: two windows
         wait_for_log(executor, log, "new run (reset epoch 1) from t = 0.000000000 s")
+        # A negative tick (`ros2 topic pub /clock ... "{clock: {sec: -1}}"`): refused, the node lives
+        # (no use_sim_time: rclpy's own /clock subscription would raise on it).
+        past_the_warning_throttle(executor)
+        clock_pub.publish(Clock(clock=Time(sec=-1, nanosec=0)))
+        lines = wait_for_log(executor, log, TICK_REFUSED, count=2)
+        assert "clock tick refused (2 so far): stamp -1.000000000 s is before t = 0" in lines[-1], lines
+        clock_pub.publish(fx.clock_msg(5 * MS))
+        assert spin_until(executor, lambda: 5 * MS in stamps(), DEADLINE_S) and process.poll() is None
     finally:
         stop([process])

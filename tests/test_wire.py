@@ -53,12 +53,17 @@ def test_encoders_give_rclpys_bytes(joints):
         assert_same_message(wire.reference_bytes(joints, a, b, c, t_ns), fx.reference_msg(joints, a, b, c, t_ns))
         assert_same_message(wire.command_bytes(a, answers_ns=t_ns), fx.command_msg(a, answers_ns=t_ns))
         assert_same_message(wire.command_bytes(a), fx.command_msg(a))
-        assert_same_message(wire.perturbation_bytes(a, t_ns), fx.perturbation_msg(a, t_ns))
+        assert_same_message(wire.perturbation_bytes([t_ns], [a]), fx.perturbation_msg(a, t_ns))
+        window = [t_ns, t_ns + 1_000_000]
+        assert_same_message(wire.perturbation_bytes(window, [a, b]),
+                            fx.blocks_msg(fx.perturbation_blocks(window, [a, b])))
+        assert_same_message(wire.reference_window_bytes(joints, window, [a, b], [b, c], [c, a]),
+                            fx.reference_window_msg(joints, window, [a, b], [b, c], [c, a]))
         assert_same_message(wire.clock_bytes(t_ns), fx.clock_msg(t_ns))
         for law, switching in NAME_PAIRS:  # one template per pair: the names are in the labels
             diagnostics = dict(
                 t=t_ns / 1e9, e=a, e_dot=b, s=c, tau=a, k=math.inf, theorem_ok=1.0, law=law, switching=switching,
-                commands=t_ns % 977, bad_joint_states=1, bad_references=0, gain_updates=3)
+                commands=t_ns % 977, bad_joint_states=1, bad_references=0, unreferenced_states=2, gain_updates=3)
             raw = wire.diagnostics_bytes(**diagnostics)
             message = deserialize_message(raw, Float64MultiArray)
             assert message.layout == fx.diagnostics_msg(**diagnostics).layout
@@ -93,6 +98,10 @@ def test_decoders_give_interfaces_values_from_either_serializer(joints):
         expected = fx.reference_from_msg(reference, joints)
         got = wire.reference_from_bytes(serialize_message(reference), joints)
         assert got.t_ns == expected.t_ns and all(np.array_equal(x, y) for x, y in zip(got[1:], expected[1:]))
+        for window in (reference, fx.reference_window_msg(joints, [t_ns, t_ns + 7], [a, b], [b, c], [c, a])):
+            expected = fx.reference_window_from_msg(window, joints)  # one point (the fast path) or two
+            got = wire.reference_window_from_bytes(serialize_message(window), joints)
+            assert got.t_ns == expected.t_ns and all(np.array_equal(x, y) for x, y in zip(got[1:], expected[1:]))
         tau, answers_ns = wire.command_from_bytes(serialize_message(fx.command_msg(a, answers_ns=t_ns)), n)
         assert np.array_equal(tau, a) and answers_ns == t_ns
         assert wire.clock_ns(serialize_message(fx.clock_msg(t_ns))) == t_ns
@@ -100,7 +109,7 @@ def test_decoders_give_interfaces_values_from_either_serializer(joints):
             layout = wire.diagnostics_layout(n, law, switching)
             diagnostics = fx.diagnostics_msg(t=t_ns / 1e9, e=a, e_dot=b, s=c, tau=a, k=math.nan, theorem_ok=0.0,
                                              law=law, switching=switching, commands=5, bad_joint_states=0,
-                                             bad_references=0, gain_updates=0)
+                                             bad_references=0, unreferenced_states=0, gain_updates=0)
             raw = serialize_message(diagnostics)
             assert wire._BLOCKS[(layout,)].decode(raw) is not None  # the template's shape
             got, expected = wire.decode_blocks_bytes(raw, layout), fx.decode_blocks(diagnostics)
@@ -116,7 +125,7 @@ def test_a_stream_decoder_follows_a_change_of_law():
     for step, (law, switching) in enumerate([NAME_PAIRS[0], NAME_PAIRS[0], NAME_PAIRS[1], NAME_PAIRS[1]]):
         raw = wire.diagnostics_bytes(t=step * 1e-3, e=[1.0] * 3, e_dot=[2.0] * 3, s=[3.0] * 3, tau=[4.0] * 3, k=5.0,
                                      theorem_ok=1.0, law=law, switching=switching, commands=step,
-                                     bad_joint_states=0, bad_references=0, gain_updates=0)
+                                     bad_joint_states=0, bad_references=0, unreferenced_states=0, gain_updates=0)
         blocks = decode(raw)
         assert fx.diagnostics_names(blocks) == {"law": law, "switching": switching}
         assert blocks["commands"].tolist() == [float(step)]
@@ -177,7 +186,7 @@ def test_bad_commands_and_stamps_are_refused():
     with pytest.raises(ValueError, match="diagnostics: expected blocks"):
         wire.diagnostics_bytes(t=0.0, e=[0.0] * 3)
     with pytest.raises(ValueError, match="tau_p: every entry must be finite"):
-        wire.perturbation_bytes([0.0, math.nan, 0.0], 0)
+        wire.perturbation_bytes([0], [[0.0, math.nan, 0.0]])
     with pytest.raises(ValueError, match="reference.velocities: every entry must be finite"):
         wire.reference_bytes(ARM3_JOINT_NAMES, [0.0] * 3, [math.inf, 0.0, 0.0], [0.0] * 3, 0)
 

@@ -1,8 +1,13 @@
 """Node `fxtsmc_controller`: the law (8) between /joint_states + /reference and the commands.
 
-For each joint state whose stamp matches a received reference (same sim time), it computes
-the law once and publishes exactly one command (labelled with the stamp it answers) and one
-diagnostics message. The law is the `law` parameter (the paper's, or a comparison law with
+For each joint state it evaluates the reference at the state's own time (reference_points:
+the point itself at a point's time, JointTrajectoryController's Hermite segment between two
+points), computes the law once and publishes exactly one command (labelled with the stamp it
+answers) and one diagnostics message. A state later than every reference point waits for the
+next window (in lockstep the plant waits with it); a state that no reference covers (before
+the first point held, or replaced by a newer state while it waited) gets no command and is
+counted (`unreferenced_states` in the diagnostics) and warned about. Its time comes from the
+stamps it receives: it does not subscribe to /clock (use_sim_time stays false). The law is the `law` parameter (the paper's, or a comparison law with
 the exact model of arm3), its switching term sampled as `switching` says. New gains, law or
 variant are validated in the on-set callback and swapped in whole at the next control step.
 
@@ -18,8 +23,6 @@ kept, no pending state or reference, the law afresh.
 
 from __future__ import annotations
 
-import collections
-
 import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -34,6 +37,7 @@ from fxtsmc_controller.parameters import (
     LAW_PARAMETERS, PARAMETERS, SPECS, gains_from_parameters, joints_from_parameter,
     law_from_parameters, torque_limit_from_parameter,
 )
+from fxtsmc_controller.reference_points import ReferencePoints
 from fxtsmc_controller.sampled_law import Switching
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
@@ -41,7 +45,6 @@ from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_msgs_py.parameter_table import ParameterError, declare_table, integers_as_floats
 from fxtsmc_msgs_py.reset_epoch import stamp_rule_following_the_plant
 
-REFERENCE_BUFFER = fx.REFERENCE_DEPTH  # references kept while their joint state is on its way
 WARN_PERIOD_S = 2.0
 
 
@@ -49,8 +52,7 @@ class ControllerNode(Node):
     NODE_NAME = "fxtsmc_controller"
 
     def __init__(self) -> None:
-        # The plant is the clock of this graph (DESIGN §3).
-        super().__init__(self.NODE_NAME, parameter_overrides=[Parameter("use_sim_time", value=True)])
+        super().__init__(self.NODE_NAME)
         # parameters, from the one table
         values = declare_table(self, PARAMETERS)
         # One entry of every gain per joint: the joint count comes from `joints` (read-only).
@@ -74,9 +76,10 @@ class ControllerNode(Node):
         self._theorem_ok = self._check_theorem(gains)
         # (gains, torque_limit, theorem_ok, law choice, law) validated, applied at the next step
         self._next = None
-        self._counters = dict(commands=0, bad_joint_states=0, bad_references=0, gain_updates=0)
-        self._pending_state = None
-        self._references = collections.OrderedDict()  # t_ns -> ReferenceMsgSample
+        self._counters = dict(commands=0, bad_joint_states=0, bad_references=0, unreferenced_states=0,
+                              gain_updates=0)
+        self._pending_state = None  # the newest state not answered yet, waiting for its reference
+        self._references = ReferencePoints()
         self._answered = None  # (state, command bytes) last answered: sent again when republished
         self._repeats = 0
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PARAMETERS, parameters))
@@ -158,6 +161,9 @@ class ControllerNode(Node):
         else:
             if verdict == fx.NEW_RUN:
                 self._new_run(state.t_ns)
+            waiting = self._pending_state
+            if waiting is not None and waiting.t_ns != state.t_ns:  # not the same state republished
+                self._unreferenced(waiting.t_ns, "a newer state came before a reference covering it")
             self._pending_state = state
             self._try_step()
 
@@ -175,31 +181,49 @@ class ControllerNode(Node):
             f"the state at t = {state.t_ns / 1e9:.9f} s again (republished: its command was lost); the same "
             f"command sent again ({self._repeats} so far)", throttle_duration_sec=WARN_PERIOD_S)
 
+    def _unreferenced(self, t_ns: int, why: str) -> None:
+        self._counters["unreferenced_states"] += 1
+        self.get_logger().warning(
+            f"no command for the state at t = {t_ns / 1e9:.9f} s: {why} "
+            f"({self._counters['unreferenced_states']} such states so far)", throttle_duration_sec=WARN_PERIOD_S)
+
     def _on_reference(self, raw: bytes) -> None:
+        """A window of reference points. Judged by the stamp rule at its first point; one that
+        starts at or before the last state answered (in this run) keeps only its later points."""
         try:
-            reference = wire.reference_from_bytes(raw, self._joints)
+            window = wire.reference_window_from_bytes(raw, self._joints)
         except ValueError as error:
             self._refuse_reference(str(error))
             return
-        verdict = self._stamps.verdict(reference.t_ns)
-        if verdict in (fx.NEGATIVE, fx.OLDER):
-            self._refuse_reference(self._stamps.reason(reference.t_ns, verdict))
+        verdict = self._stamps.verdict(window.t_ns[0])
+        if verdict == fx.NEGATIVE:
+            self._refuse_reference(self._stamps.reason(window.t_ns[0], verdict))
             return
-        if verdict == fx.REPEAT:
-            return  # the reference of the state answered last, sent again with a republished tick
+        if verdict in (fx.OLDER, fx.REPEAT):
+            later = next((i for i, t in enumerate(window.t_ns) if t > self._stamps.last_ns), None)
+            if later is None:  # nothing after the state answered last
+                if verdict == fx.OLDER:
+                    self._refuse_reference(self._stamps.reason(window.t_ns[-1], verdict))
+                return  # REPEAT: the points of a republished tick, answered already
+            window = fx.ReferenceWindow(window.t_ns[later:], window.q_d[later:], window.q_dot_d[later:],
+                                        None if window.q_ddot_d is None else window.q_ddot_d[later:])
         if verdict == fx.NEW_RUN:
-            self._new_run(reference.t_ns)
-        self._references[reference.t_ns] = reference
-        while len(self._references) > REFERENCE_BUFFER:
-            self._references.popitem(last=False)
+            self._new_run(window.t_ns[0])
+        self._references.add(*window)
         self._try_step()
 
     def _try_step(self) -> None:
-        """One control step when the pending joint state has its reference (same stamp)."""
+        """One control step when the reference covers the pending joint state's time."""
         state = self._pending_state
-        if state is None or state.t_ns not in self._references:
-            return  # no reference yet: no command
-        reference = self._references[state.t_ns]
+        if state is None:
+            return
+        reference = self._references.at(state.t_ns)
+        if reference is None:
+            first = self._references.first_ns
+            if first is not None and state.t_ns < first:
+                self._pending_state = None
+                self._unreferenced(state.t_ns, f"the reference held starts later, at t = {first / 1e9:.9f} s")
+            return  # else: wait for the window that covers it
         self._pending_state = None
         if self._next is not None:  # new gains or law, swapped in whole
             (self._gains, self._torque_limit, self._theorem_ok, self._law_choice, self._law), self._next = (
@@ -219,6 +243,7 @@ class ControllerNode(Node):
         self._command_pub.publish(command)
         self._answered = (state, command)
         self._stamps.handled(state.t_ns)
+        self._references.drop_before(state.t_ns)
         self._counters["commands"] += 1
         self._diagnostics_pub.publish(wire.diagnostics_bytes(
             t=state.t_ns / 1e9, e=terms.e, e_dot=terms.e_dot, s=terms.s, tau=terms.tau, k=terms.k,

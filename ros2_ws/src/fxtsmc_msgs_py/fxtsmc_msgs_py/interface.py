@@ -9,9 +9,11 @@ Topics (DESIGN §3):
   /effort_controller/commands    std_msgs/Float64MultiArray: one effort (N·m) per joint, in the
                                  controller's `joints` order (what ros2_control's
                                  JointGroupEffortController takes)
-  /reference                     trajectory_msgs/JointTrajectory with one point (q_d, q̇_d, q̈_d)
+  /reference                     trajectory_msgs/JointTrajectory: a window of points (q_d, q̇_d, q̈_d)
+                                 on the control grid, time_from_start from header.stamp
   /clock                         rosgraph_msgs/Clock, published by the plant
-  /perturbation                  std_msgs/Float64MultiArray in blocks: t (s), tau_p (N·m)
+  /perturbation                  std_msgs/Float64MultiArray in blocks: a window of times t (m,) s and
+                                 the τ_p acting from each, tau_p (m·n) N·m, row after row
   /fxtsmc_controller/diagnostics std_msgs/Float64MultiArray in blocks (see DIAGNOSTIC_BLOCKS)
   /fxtsmc_plant/epoch            std_msgs/UInt32: the plant's reset epoch, 0 at its start, + 1 at
                                  every ~/reset (EPOCH_QOS; the stamp rule, StampRule, reads it)
@@ -60,8 +62,8 @@ def _keep_last(depth: int) -> QoSProfile:
 # LOOP_QOS: the subscriptions that close the loop (controller, trajectory, plant). Lockstep
 #   has one state, one clock tick and one command in flight, so depth 1 drops nothing; free-
 #   running, the newest message is the one to act on.
-# REFERENCE_QOS: the controller's /reference subscription. References are matched to states by
-#   stamp, and the trajectory node may send one ahead (lead_s), so two can be in flight.
+# REFERENCE_QOS: the controller's /reference subscription: the trajectory node sends two windows
+#   at a run's first tick, and a publisher of its own may send several at once.
 STREAM_DEPTH = 1000
 REFERENCE_DEPTH = 16
 STREAM_QOS = _keep_last(STREAM_DEPTH)
@@ -86,6 +88,7 @@ DIAGNOSTIC_BLOCKS = (
     "commands",  # commands sent so far
     "bad_joint_states",  # joint states refused so far
     "bad_references",  # references refused so far
+    "unreferenced_states",  # states no reference covered (no command) so far
     "gain_updates",  # gain sets applied so far
 )
 DIAGNOSTIC_JOINT_BLOCKS = ("e", "e_dot", "s", "tau")  # one entry per joint
@@ -317,6 +320,8 @@ def command_from_msg(msg: Float64MultiArray, n: int) -> tuple[np.ndarray, int | 
 
 # ---------------------------------------------------------------- /reference
 
+MAX_REFERENCE_POINTS = 100_000  # in one /reference message
+
 
 class ReferenceMsgSample(NamedTuple):
     t_ns: int
@@ -325,38 +330,67 @@ class ReferenceMsgSample(NamedTuple):
     q_ddot_d: np.ndarray | None  # (n,) rad/s², None when the point has no accelerations
 
 
+class ReferenceWindow(NamedTuple):
+    """The points of one /reference message, in `joints` order."""
+    t_ns: list[int]  # header.stamp + time_from_start of each point, strictly increasing
+    q_d: np.ndarray  # (m, n) rad
+    q_dot_d: np.ndarray  # (m, n) rad/s
+    q_ddot_d: np.ndarray | None  # (m, n) rad/s², None unless every point has accelerations
+
+
 def reference_msg(joints, q_d, q_dot_d, q_ddot_d, t_ns: int) -> JointTrajectory:
     """JointTrajectory with one point: the reference at sim time t_ns (time_from_start = 0)."""
+    return reference_window_msg(joints, [t_ns], [q_d], [q_dot_d], [q_ddot_d])
+
+
+def reference_window_msg(joints, t_ns, q_d, q_dot_d, q_ddot_d) -> JointTrajectory:
+    """JointTrajectory with one point per time of t_ns (ints, increasing): header.stamp the
+    first time, each point's time_from_start its time after that; q_d, q̇_d, q̈_d one row
+    (n,) per point."""
     n = len(joints)
     msg = JointTrajectory()
-    msg.header.stamp = stamp_from_ns(t_ns)
+    msg.header.stamp = stamp_from_ns(t_ns[0])
     msg.joint_names = list(joints)
     msg.points = [
         JointTrajectoryPoint(
-            positions=_doubles("reference.positions", q_d, n),
-            velocities=_doubles("reference.velocities", q_dot_d, n),
-            accelerations=_doubles("reference.accelerations", q_ddot_d, n),
-            time_from_start=Duration(sec=0, nanosec=0),
+            positions=_doubles("reference.positions", q, n),
+            velocities=_doubles("reference.velocities", q_dot, n),
+            accelerations=_doubles("reference.accelerations", q_ddot, n),
+            time_from_start=Duration(sec=(t - t_ns[0]) // 1_000_000_000, nanosec=(t - t_ns[0]) % 1_000_000_000),
         )
+        for t, q, q_dot, q_ddot in zip(t_ns, q_d, q_dot_d, q_ddot_d)
     ]
     return msg
 
 
 def reference_from_msg(msg: JointTrajectory, joints: tuple[str, ...]) -> ReferenceMsgSample:
     """q_d, q̇_d (and q̈_d, if present) in `joints` order from a one-point JointTrajectory."""
-    n = len(joints)
-    order = _joint_order("reference.joint_names", msg.joint_names, joints)
     if len(msg.points) != 1:
         raise ValueError(f"reference: expected exactly one point, got {len(msg.points)}")
-    point = msg.points[0]
-    q_ddot_d = None
-    if len(point.accelerations):
-        q_ddot_d = _field("reference.accelerations", point.accelerations, n, order)
-    return ReferenceMsgSample(
-        t_ns=ns_from_stamp(msg.header.stamp),
-        q_d=_field("reference.positions", point.positions, n, order),
-        q_dot_d=_field("reference.velocities", point.velocities, n, order),
-        q_ddot_d=q_ddot_d,
+    window = reference_window_from_msg(msg, joints)
+    return ReferenceMsgSample(window.t_ns[0], window.q_d[0], window.q_dot_d[0],
+                              None if window.q_ddot_d is None else window.q_ddot_d[0])
+
+
+def reference_window_from_msg(msg: JointTrajectory, joints: tuple[str, ...]) -> ReferenceWindow:
+    """The points of a JointTrajectory in `joints` order. ValueError for no points (or more
+    than MAX_REFERENCE_POINTS), times that do not increase, unknown or missing joint names,
+    wrong sizes or non-finite values; accelerations count only when every point has them."""
+    n, points = len(joints), msg.points
+    if not 1 <= len(points) <= MAX_REFERENCE_POINTS:
+        raise ValueError(f"reference: expected 1 to {MAX_REFERENCE_POINTS} points, got {len(points)}")
+    order = _joint_order("reference.joint_names", msg.joint_names, joints)
+    start = ns_from_stamp(msg.header.stamp)
+    t_ns = [start + point.time_from_start.sec * 1_000_000_000 + point.time_from_start.nanosec for point in points]
+    if any(b <= a for a, b in zip(t_ns, t_ns[1:])):
+        raise ValueError("reference: the points' time_from_start must increase strictly")
+    accelerations = all(len(point.accelerations) for point in points)
+    return ReferenceWindow(
+        t_ns=t_ns,
+        q_d=np.array([_field("reference.positions", point.positions, n, order) for point in points]),
+        q_dot_d=np.array([_field("reference.velocities", point.velocities, n, order) for point in points]),
+        q_ddot_d=np.array([_field("reference.accelerations", point.accelerations, n, order) for point in points])
+        if accelerations else None,
     )
 
 
@@ -483,9 +517,14 @@ def diagnostics_blocks(**blocks) -> dict:
 
 def perturbation_msg(tau_p, t_ns: int) -> Float64MultiArray:
     """τ_p (N·m) acting from sim time t_ns, with the time (s) as a block of its own."""
-    return blocks_msg(perturbation_blocks(tau_p, t_ns))
+    return blocks_msg(perturbation_blocks([t_ns], [tau_p]))
 
 
-def perturbation_blocks(tau_p, t_ns: int) -> dict:
-    """The blocks of a /perturbation message; ValueError for a non-finite or non-flat τ_p."""
-    return {"t": t_ns / 1e9, "tau_p": joint_vector("tau_p", tau_p)}
+def perturbation_blocks(t_ns, tau_p) -> dict:
+    """The blocks of a /perturbation message: a window of m times, "t" (m,) s, and the τ_p
+    acting from each, "tau_p" (m·n) N·m, row after row (n = its size / m). ValueError for a
+    non-finite entry or rows of unequal sizes."""
+    rows = [joint_vector("tau_p", row) for row in tau_p]
+    if len(rows) != len(t_ns) or len({row.size for row in rows}) > 1:
+        raise ValueError(f"tau_p: expected one row of equal size per time, got {len(rows)} rows for {len(t_ns)} times")
+    return {"t": np.array(t_ns, dtype=float) / 1e9, "tau_p": np.concatenate(rows)}

@@ -45,13 +45,17 @@ def text(n: int) -> tuple[str, int]:
     return ("s", n)
 
 
+MAX_SLOTS = 4096  # per template: slot k's marker holds k in 12 bits
+
+
 def _marker(slot, k: int):
     """A value for slot k whose bytes are unlikely anywhere else in a message."""
     if slot == STAMP:
         return (0x5A5A0000 + k) * _NS + 0x3A5A0000 + k
     kind, n = slot
-    if kind == "d":  # finite doubles with distinct, irregular bit patterns
-        return [struct.unpack("<d", bytes((0xA5, 0x3C, k, j, 0xC3, 0x96, 0x5A, 0x3F)))[0] for j in range(n)]
+    if kind == "d":  # finite doubles (exponent 0x3F5) with distinct, irregular bit patterns
+        return [struct.unpack("<d", bytes((0xA5, 0x3C, k & 0xFF, j, 0xC3, 0x96, 0x50 | k >> 8, 0x3F)))[0]
+                for j in range(n)]
     return "\x7f" * n  # DEL characters
 
 
@@ -72,16 +76,19 @@ class Template:
     """
 
     def __init__(self, build: Callable[..., object], slots: tuple) -> None:
+        if len(slots) > MAX_SLOTS:
+            raise ValueError(f"template: {len(slots)} slots, at most {MAX_SLOTS}")
         markers = [_marker(slot, k) for k, slot in enumerate(slots)]
         message = build(*markers)
         raw = serialize_message(message)
         padding = cdr_padding(message)
-        if padding is None or not 0 <= len(raw) - padding[1] < 8:
+        if padding is None or len(raw) < padding[1]:
             raise ValueError(f"template: the CDR layout of {type(message).__name__} is not understood")
         # serialize_message sizes a message by its bound (rmw_fastrtps counts an empty float64
-        # sequence as aligned to 8), so up to 7 unset bytes may follow the last field. A publish
+        # sequence as aligned to 8), so up to 7 unset bytes per such sequence may follow the last
+        # field (decode accepts as many as the template's own message had, at least 7). A publish
         # of the message sends it without them, and so does a template (rosbags refuses them).
-        raw = raw[:padding[1]]
+        serialized_raw, raw = raw, raw[:padding[1]]
         starts = {}  # raw offset -> slot index
         for k, (slot, marker) in enumerate(zip(slots, markers)):
             needle = _marker_bytes(slot, marker)
@@ -112,6 +119,7 @@ class Template:
             self._items.append(bytes(constant))
             fmt += f"{len(constant)}s"
         self.slots, self.size = tuple(slots), len(raw)
+        self._after = max(len(serialized_raw) - len(raw), 7)  # what serialize_message may add after the last field
         self._struct = struct.Struct(fmt)
         # where each constant and each slot's values are in the unpacked tuple
         self._constants, self._spans, i = [], [None] * len(slots), 0
@@ -145,7 +153,7 @@ class Template:
         """The slot values (a stamp as ns, a float sequence as a tuple, a text as bytes) of a
         message of this shape (serialize_message's bytes too, with what follows the last field);
         None when `raw` is not one."""
-        if not 0 <= len(raw) - self.size < 8:
+        if not 0 <= len(raw) - self.size <= self._after:
             return None
         values = self._struct.unpack_from(raw)
         if any(values[i] != constant for i, constant in self._constants):
@@ -198,6 +206,17 @@ def cdr_padding(message) -> tuple[list[int], int] | None:
 
     known = all(field(kind, getattr(message, name)) for name, kind in message.get_fields_and_field_types().items())
     return (padding, at) if known else None
+
+
+def serialized(message) -> bytes:
+    """serialize_message's bytes with the alignment padding zeroed and nothing after the last
+    field, as a Template's: the same message gives the same bytes (a bag is reproducible), and
+    readers that refuse trailing bytes (rosbags) read it."""
+    raw = bytearray(serialize_message(message))
+    padding, size = cdr_padding(message)
+    for at in padding:
+        raw[at] = 0
+    return bytes(raw[:size])
 
 
 class _Cache(dict):
@@ -259,9 +278,16 @@ class _StampedJointArrays:
             *[float_list(name, values, n) for name, values in zip(self._fields, (a, b, c))], t_ns)
 
     def decode(self, raw: bytes, joints: tuple[str, ...]):
-        values = self._templates[(tuple(joints),)].decode(raw)
-        if values is None:  # another shape: names in another order, no effort, ...
+        sample = self.decode_template(raw, joints)
+        if sample is None:  # another shape: names in another order, no effort, ...
             return self._from_msg(deserialize_message(raw, self._msg_type), joints)
+        return sample
+
+    def decode_template(self, raw: bytes, joints: tuple[str, ...]):
+        """The sample of a message of the template's shape; None for any other shape."""
+        values = self._templates[(tuple(joints),)].decode(raw)
+        if values is None:
+            return None
         n = len(joints)
         return self._sample(values[3], *[_array(name, x, n) for name, x in zip(self._decoded_fields, values[:3])])
 
@@ -293,6 +319,70 @@ def reference_bytes(joints: tuple[str, ...], q_d, q_dot_d, q_ddot_d, t_ns: int) 
 def reference_from_bytes(raw: bytes, joints: tuple[str, ...]) -> fx.ReferenceMsgSample:
     """fx.reference_from_msg of a serialized JointTrajectory."""
     return _REFERENCES.decode(raw, joints)
+
+
+def _window_template(joints: tuple[str, ...], m: int) -> Template:
+    """A window of m points (m > 1) with accelerations: slots stamp, q, q̇, q̈ of each point, then
+    the time_from_start (ns) of the second point on."""
+    def build(stamp_ns, *values):
+        rows, offsets = values[:3 * m], [0, *values[3 * m:]]
+        return fx.reference_window_msg(joints, [stamp_ns + offset for offset in offsets],
+                                       rows[0::3], rows[1::3], rows[2::3])
+
+    return Template(build, (STAMP, *[doubles(len(joints))] * (3 * m), *[STAMP] * (m - 1)))
+
+
+_WINDOWS = _Cache(_window_template)
+MAX_TEMPLATE_POINTS = (MAX_SLOTS + 1) // 4  # longer windows are encoded and decoded the general way
+
+
+def reference_window_bytes(joints: tuple[str, ...], t_ns, q_d, q_dot_d, q_ddot_d) -> bytes:
+    """fx.reference_window_msg(joints, t_ns, q_d, q_dot_d, q_ddot_d), serialized (padding
+    zeroed, nothing after the last field)."""
+    m = len(t_ns)
+    if m == 1:
+        return reference_bytes(joints, q_d[0], q_dot_d[0], q_ddot_d[0], t_ns[0])
+    q_d, q_dot_d, q_ddot_d = (np.asarray(x, dtype=float) for x in (q_d, q_dot_d, q_ddot_d))
+    if m > MAX_TEMPLATE_POINTS or not all(x.shape == (m, len(joints)) and np.isfinite(x).all()
+                                          for x in (q_d, q_dot_d, q_ddot_d)) or t_ns[0] < 0:
+        return serialized(fx.reference_window_msg(joints, t_ns, q_d, q_dot_d, q_ddot_d))  # or its ValueError
+    rows = [row for point in zip(q_d.tolist(), q_dot_d.tolist(), q_ddot_d.tolist()) for row in point]
+    return _WINDOWS[(tuple(joints), m)].encode(t_ns[0], *rows, *[t - t_ns[0] for t in t_ns[1:]])
+
+
+def reference_window_from_bytes(raw: bytes, joints: tuple[str, ...]) -> fx.ReferenceWindow:
+    """fx.reference_window_from_msg of a serialized JointTrajectory (one point or many)."""
+    point = _REFERENCES.decode_template(raw, joints)  # one point, our joint order: the fast path
+    if point is not None:
+        return fx.ReferenceWindow([point.t_ns], point.q_d[None], point.q_dot_d[None], point.q_ddot_d[None])
+    m = _points_in_window(raw, joints)
+    values = _WINDOWS[(tuple(joints), m)].decode(raw) if 1 < m <= MAX_TEMPLATE_POINTS else None
+    if values is None:  # another shape: names in another order, no accelerations, ...
+        return fx.reference_window_from_msg(deserialize_message(raw, JointTrajectory), joints)
+    stamp, rows = values[0], values[1:1 + 3 * m]
+    t_ns = [stamp, *[stamp + offset for offset in values[1 + 3 * m:]]]
+    arrays = [np.array(rows[i::3]) for i in range(3)]
+    if any(b <= a for a, b in zip(t_ns, t_ns[1:])) or not all(np.isfinite(x).all() for x in arrays):
+        return fx.reference_window_from_msg(deserialize_message(raw, JointTrajectory), joints)  # its ValueError
+    return fx.ReferenceWindow(t_ns, *arrays)
+
+
+def _points_in_window(raw: bytes, joints: tuple[str, ...]) -> int:
+    """The point count of a serialized JointTrajectory with an empty frame_id and these joint
+    names (where our windows have it); 0 for any other message."""
+    if raw[12:17] != b"\x01\x00\x00\x00\x00":  # after encapsulation and stamp: frame_id "" (its NUL)
+        return 0
+    at = 20  # aligned to 4
+    if len(raw) < at + 4 or struct.unpack_from("<I", raw, at)[0] != len(joints):
+        return 0
+    at += 4
+    for joint in joints:
+        name = joint.encode() + b"\x00"
+        if struct.unpack_from("<I", raw, at)[0] != len(name) or raw[at + 4:at + 4 + len(name)] != name:
+            return 0
+        at += 4 + len(name)
+        at += -(at - 4) % 4
+    return struct.unpack_from("<I", raw, at)[0] if len(raw) >= at + 4 else 0
 
 
 # ---------------------------------------------------------------- /effort_controller/commands
@@ -399,8 +489,29 @@ class BlocksDecoder:
 
 
 def diagnostics_bytes(**blocks) -> bytes:
-    """fx.diagnostics_msg(**blocks), serialized."""
+    """fx.diagnostics_msg(**blocks), serialized: straight into the template of its layout when
+    the blocks are the controller's (joint blocks of one size n, scalars, names), else the
+    general way (and its ValueError)."""
+    e, law, switching = blocks.get("e"), blocks.get("law"), blocks.get("switching")
+    if len(blocks) == len(fx.DIAGNOSTIC_BLOCKS) and type(law) is str and type(switching) is str and e is not None:
+        n, data = len(e), []
+        try:
+            for label in fx.DIAGNOSTIC_BLOCKS:
+                value = blocks[label]
+                if label in fx.DIAGNOSTIC_JOINT_BLOCKS:
+                    if len(value) != n:
+                        break
+                    data.extend(value.tolist() if type(value) is np.ndarray else value)
+                elif label not in fx.DIAGNOSTIC_NAMED_BLOCKS:
+                    data.append(float(value))
+            else:
+                return _DIAGNOSTICS[(n, law, switching)].encode(data)
+        except (KeyError, TypeError, ValueError):
+            pass  # not the controller's blocks: the general way says what is wrong
     return blocks_bytes(fx.diagnostics_blocks(**blocks))
+
+
+_DIAGNOSTICS = _Cache(lambda n, law, switching: _BLOCKS[(diagnostics_layout(n, law, switching),)])
 
 
 def diagnostics_layout(n_joints: int, law: str, switching: str) -> tuple:
@@ -411,6 +522,6 @@ def diagnostics_layout(n_joints: int, law: str, switching: str) -> tuple:
                  (label, n_joints if label in fx.DIAGNOSTIC_JOINT_BLOCKS else 1) for label in fx.DIAGNOSTIC_BLOCKS)
 
 
-def perturbation_bytes(tau_p, t_ns: int) -> bytes:
-    """fx.perturbation_msg(tau_p, t_ns), serialized."""
-    return blocks_bytes(fx.perturbation_blocks(tau_p, t_ns))
+def perturbation_bytes(t_ns, tau_p) -> bytes:
+    """A /perturbation window (fx.perturbation_blocks: times t_ns, one τ_p row each), serialized."""
+    return blocks_bytes(fx.perturbation_blocks(t_ns, tau_p))

@@ -4,7 +4,7 @@ cross-field checks (tested without ROS; fxtsmc_msgs_py.parameter_table does the 
 Read-only is every parameter a running node could not honour: what builds the plant (scenario,
 rates, mode), what only the start handshake reads (min_subscribers, autostart: `~/start` is
 the run-time route), the horizon a run ends at (a plant that has stopped does not restart when
-it is raised), and the trajectory's scenario and time grid (the plant's physics rate). The
+it is raised), and the trajectory's scenario and grids (the plant's rates). The
 others are validated and applied: the plant reads them at every physics step or handshake
 tick, the trajectory node at every clock tick. A run-time parameter of the other stepping mode
 (the watchdog and the pace are free mode's, the republish timeout lockstep's) would do
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-from fxtsmc_msgs_py.interface import time_to_ns
 from fxtsmc_msgs_py.parameter_table import ParameterSpec
 from fxtsmc_sim.plant import physics_steps_per_control_step
 from fxtsmc_sim.scenarios import SCENARIOS
@@ -49,6 +48,10 @@ PLANT_PARAMETERS = (
                   "subscriptions of /joint_states matched before state 0 goes out", True),
     ParameterSpec("autostart", "bool", True, "", None,
                   "start once matched; false: also wait for ~/start (std_srvs/Trigger)", True),
+    ParameterSpec("clock_rate_hz", "double", 100.0, "Hz", POSITIVE,
+                  "/clock ticks per sim second, each with the /perturbation window up to the next: at the "
+                  "first state at or after each tick time (so at most control_rate_hz), and also with a "
+                  "republished state and the last one", True, exclusive_low=True),
     ParameterSpec("real_time_factor", "double", 1.0, "sim s per wall s", POSITIVE,
                   "free mode: pace of the physics timer; applied from the next tick", exclusive_low=True),
 )
@@ -58,12 +61,15 @@ TRAJECTORY_PARAMETERS = (
                   "the reference (and its joints) of this scenario (fxtsmc_sim.scenarios)", True, tuple(SCENARIOS)),
     ParameterSpec("time_grid_hz", "double", 0.0, "Hz", (0.0, math.inf),
                   "the plant's physics rate: stamps are snapped to its grid before sampling; 0: none", True),
-    ParameterSpec("lead_s", "double", 0.0, "s", (0.0, math.inf),
-                  "each clock tick t also sends the reference at t + lead_s (one control period in "
-                  "bring-up); applied at the next tick"),
+    ParameterSpec("control_rate_hz", "double", 1000.0, "Hz", POSITIVE,
+                  "the plant's control rate: the window's points lie on its grid", True, exclusive_low=True),
+    ParameterSpec("window_s", "double", 0.1, "s", POSITIVE,
+                  "sim time of reference per /reference message; at a clock tick t, windows go out until "
+                  "they reach t + window_s (keep it at least the plant's clock period); applied at the next "
+                  "tick", exclusive_low=True),
     ParameterSpec("horizon_s", "double", 0.0, "s", (0.0, math.inf),
-                  "nothing is sent ahead past this sim time (the run's duration); 0: no horizon; "
-                  "applied at the next tick"),
+                  "no point is sent past this sim time (the run's duration); 0: no horizon; applied at the "
+                  "next tick"),
 )
 
 # The run-time parameters that act in one stepping mode only.
@@ -84,9 +90,3 @@ def mode_rule(name: str, mode: str) -> str | None:
     if wanted is None or wanted == mode:
         return None
     return f"{name}: acts in {wanted} mode only, and this plant runs {mode} (mode is read-only)"
-
-
-def horizon_ns(horizon_s: float, lead_ns: int) -> int | None:
-    """The last stamp the trajectory node may send ahead (half a lead of slack for the grid), or
-    None for no horizon (horizon_s == 0)."""
-    return time_to_ns(horizon_s) + lead_ns // 2 if horizon_s > 0.0 else None

@@ -1,7 +1,11 @@
 """Node `fxtsmc_plant`: the PyBullet plant of model (1) behind /joint_states and the commands.
 
-It is the graph's clock: /clock, /joint_states (stamped with sim time; effort = the torque
-applied over the step that ended there) and /perturbation (τ_p from that time) go out together.
+It is the graph's clock: /joint_states at every control step (stamped with sim time; effort =
+the torque applied over the step that ended there); /clock at `clock_rate_hz` (100 Hz of sim
+time by default: at the first state at or after each tick time, and with a republished state
+and the last one), each tick followed by /perturbation as a window: the τ_p acting from each
+state until the next tick (from the last one, the rest of that window, when `perturbation` is
+set at run time).
 
 mode "lockstep" (default): publish state k; wait for the command that answers it (its label
   carries state k's stamp; an unlabelled command is taken as the answer); hold it for the
@@ -71,6 +75,8 @@ class PlantNode(Node):
         physics_rate_hz, self._mode = values["physics_rate_hz"], values["mode"]
         self._perturbation_on = values["perturbation"]
         self._duration_s = values["duration_s"] or self._scenario.duration_s
+        self._tick_steps = max(1, round(physics_rate_hz / values["clock_rate_hz"]))  # physics steps
+        self._next_tick = 0  # the physics step from which the next state brings a clock tick
         self._republish_timeout_s = values["republish_timeout_s"]
         self._watchdog_timeout_s = values["watchdog_timeout_s"]
         self._min_subscribers, self._start_requested = values["min_subscribers"], values["autostart"]
@@ -91,6 +97,7 @@ class PlantNode(Node):
         self._started = self._done = False
         self._last_command_at = -np.inf  # free mode watchdog, wall time
         self._epoch = 0  # reset epoch: 0 at start-up, + 1 at every ~/reset
+        self._tau_p_stale = False  # `perturbation` was set: the window published no longer holds
         # publishers
         self._clock_pub = self.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
         self._state_pub = self.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.STREAM_QOS)
@@ -121,18 +128,38 @@ class PlantNode(Node):
                 self._scenario.perturbation, PERTURBATION_CHUNK_STEPS, self._plant.time_step, first_step=k)
         return self._tau_p_table[k - self._tau_p_first]
 
-    def _publish_state(self) -> None:
-        """/joint_states (first: the controller waits for it), /clock, /perturbation for the
-        current sim time."""
+    def _publish_state(self, again: bool = False) -> None:
+        """/joint_states (first: the controller waits for it); with it a /clock tick when one is
+        due, the state is published `again` or it is the last, and /perturbation from it to the
+        next tick when a tick is due or the window published no longer holds."""
         t_ns = fx.time_to_ns(self._plant.time)
         state = self._plant.state()
         self._state_pub.publish(wire.joint_state_bytes(
             self._plant.joint_names, state.q, state.q_dot, self._plant.applied_torque, t_ns))
         self._waiting_ns, self._published_at = t_ns, time.monotonic()
-        tau_p = self._perturbation()
-        self._clock_pub.publish(wire.clock_bytes(t_ns))
-        self._perturbation_pub.publish(
-            wire.perturbation_bytes(np.zeros(self._plant.n_joints) if tau_p is None else tau_p, t_ns))
+        k = self._plant.step_count
+        due = k >= self._next_tick
+        if due or again or self._done:
+            self._clock_pub.publish(wire.clock_bytes(t_ns))
+        if due:
+            self._next_tick = (k // self._tick_steps + 1) * self._tick_steps
+        if due or self._tau_p_stale:
+            self._publish_perturbation_window(k)
+
+    def _publish_perturbation_window(self, first_step: int) -> None:
+        """τ_p at the states from first_step until the next tick (none past the horizon): the
+        floats the plant applies at those physics steps (perturbation_table's, elementwise)."""
+        last_step = round(self._duration_s * self._physics_rate_hz)
+        steps = range(first_step, min(self._next_tick, last_step + 1), self._substeps)
+        if not steps:
+            return
+        n = self._plant.n_joints
+        tau_p = (perturbation_table(self._scenario.perturbation, steps[-1] + 1 - first_step, self._plant.time_step,
+                                    first_step=first_step)[::self._substeps] if self._perturbation_on
+                 else np.zeros((len(steps), n)))
+        self._perturbation_pub.publish(wire.perturbation_bytes(
+            [fx.time_to_ns(step * self._plant.time_step) for step in steps], tau_p))
+        self._tau_p_stale = False
 
     def _epoch_acknowledged(self) -> None:
         """Wait until every subscriber of the epoch has acknowledged the current epoch (it is in
@@ -179,7 +206,7 @@ class PlantNode(Node):
             self.get_logger().info(
                 f"no answer to the state at t = {self._waiting_ns / 1e9:.6f} s; republishing",
                 throttle_duration_sec=WARN_PERIOD_S)
-            self._publish_state()
+            self._publish_state(again=True)
 
     def _on_command(self, raw: bytes) -> None:
         if self._mode == "lockstep" and self._waiting_ns is None:
@@ -227,6 +254,7 @@ class PlantNode(Node):
             if (reason := mode_rule(name, self._mode)) is not None:
                 return SetParametersResult(successful=False, reason=reason)
         if "perturbation" in checked:
+            self._tau_p_stale = self._perturbation_on != checked["perturbation"]
             self._perturbation_on = checked["perturbation"]
         if "republish_timeout_s" in checked:
             self._republish_timeout_s = checked["republish_timeout_s"]
@@ -246,7 +274,7 @@ class PlantNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
-        self._done, self._last_command_at, self._ticks = False, -np.inf, 0
+        self._done, self._last_command_at, self._ticks, self._next_tick = False, -np.inf, 0, 0
         self._epoch += 1  # explicit: the other nodes never guess a reset from time going back
         self._epoch_pub.publish(UInt32(data=self._epoch))
         self._epoch_acknowledged()

@@ -58,6 +58,20 @@ class SinusoidSum:
             q_ddot_d=-np.sum(a_w * self.frequency * sin, axis=1),
         )
 
+    def sample_many(self, times) -> ReferenceSample:
+        """q_d, q̇_d, q̈_d at each of `times` (s), (m, n) each: the formula of `sample` on all
+        times at once, the same elementwise products and the same reductions over the six
+        sinusoids (the contiguous last axis, summed in the same order), so the same floats
+        (checked bit for bit on the paper tapes, docs/performance.md)."""
+        angle = self.frequency * np.asarray(times, dtype=float)[:, None, None] + self.phase
+        sin, cos = np.sin(angle), np.cos(angle)
+        a_w = self.amplitude * self.frequency
+        return ReferenceSample(
+            q_d=self.offset + np.sum(self.amplitude * sin, axis=2),
+            q_dot_d=np.sum(a_w * cos, axis=2),
+            q_ddot_d=-np.sum(a_w * self.frequency * sin, axis=2),
+        )
+
 
 def harmonic_clashes(frequency, tolerance: float = 0.01,
                      max_denominator: int = 3) -> list[tuple[int, int, int]]:

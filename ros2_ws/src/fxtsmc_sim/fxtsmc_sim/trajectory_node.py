@@ -1,32 +1,37 @@
-"""Node `fxtsmc_trajectory`: the scenario's reference q_d, q̇_d, q̈_d on /reference.
+"""Node `fxtsmc_trajectory`: the scenario's reference q_d, q̇_d, q̈_d on /reference, in windows.
 
-Driven by /clock, not by a timer: for every clock tick t (the plant publishes one with each
-joint state) it publishes the reference at exactly t, stamped t (or the next one, see lead_s),
-so the controller finds the reference of each state by its stamp and lockstep runs stay exact.
+Each /reference message is a window of points on the plant's control grid (time_from_start
+from its header stamp), as ros2_control's JointTrajectoryController takes a trajectory: at
+1 kHz with window_s = 0.1 s, one message per 100 states. It is driven by /clock, not by a
+timer: at a tick t it publishes the next windows until the points sent reach t + window_s, so
+the controller holds the reference of every state up to the plant's next tick before those
+states exist (keep window_s at least the plant's clock period; a shorter one still runs, the
+controller waiting for each late window). It takes its time from the ticks alone
+(use_sim_time stays false: no second /clock subscription).
 
-With `time_grid_hz` > 0 the stamp is snapped to the plant's physics grid before sampling:
-t = round(t_ns · f / 1e9) · (1/f), the same float the plant's clock `step · (1/f)` holds, so
-the reference is bit-identical to the in-process loop's `reference.sample(plant.time)`.
+The points are the plant's times: control step k at the plant's physics step
+round(k · time_grid_hz / control_rate_hz), t = step · (1/time_grid_hz), the same float the
+plant's clock holds, sampled with the same floats as the in-process loop (SinusoidSum.
+sample_many), so a lockstep run is bit-identical to it. With time_grid_hz = 0 the points are
+at k / control_rate_hz.
 
-With `lead_s` > 0 (bring-up sets one control period) each tick t also publishes the reference
-at t + lead_s, so the controller holds the next state's reference before that state exists and
-a lockstep step waits on two hops (plant -> controller -> plant), not three. The reference at t
-itself goes out only when it was not sent ahead: on the first tick, on the first tick after a
-reset, when the clock ran past the lead, and again whenever the plant republishes a tick.
-Ticks follow the one stamp rule of the loop (interface.StampRule): a tick before t = 0, or
-older than the last one without a new reset epoch from the plant, is refused (counted,
-warned); a reset is the plant's epoch changing, never guessed from time going back.
-With `horizon_s` > 0 (bring-up sets the run's duration) nothing is sent ahead past it, so a
-run's bag holds exactly one reference per state.
-Parameters: the table in fxtsmc_sim.node_parameters; `lead_s` and `horizon_s` set at run time
-apply from the next tick, `scenario` and `time_grid_hz` are read-only.
+A tick the plant republishes (the same stamp again: an answer was lost, perhaps a window during
+discovery) brings the points from t on again; a tick past the points sent (a clock that jumped)
+starts the windows at itself. Ticks follow the one stamp rule of the loop
+(interface.StampRule): a tick before t = 0, or older than the last one without a new reset
+epoch from the plant, is refused (counted, warned); a reset is the plant's epoch changing,
+never guessed from time going back, and starts the windows afresh from its first tick. With
+`horizon_s` > 0 (bring-up sets the run's duration) no point goes past it, so a run's bag holds
+exactly one reference per state.
+Parameters: the table in fxtsmc_sim.node_parameters; `window_s` and `horizon_s` set at run
+time apply from the next tick, `scenario`, `time_grid_hz` and `control_rate_hz` are read-only.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
@@ -35,37 +40,36 @@ from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, declare_table, integers_as_floats
 from fxtsmc_msgs_py.reset_epoch import stamp_rule_following_the_plant
-from fxtsmc_sim.node_parameters import TRAJECTORY_PARAMETERS, horizon_ns
+from fxtsmc_sim.node_parameters import TRAJECTORY_PARAMETERS
 from fxtsmc_sim.scenarios import get_scenario
 
 WARN_PERIOD_S = 2.0
 
 
-def sample_time_s(t_ns: int, time_grid_hz: float) -> float:
-    """The sim time (s) at which to sample the reference for a stamp of t_ns."""
+def point_times(first: int, count: int, control_rate_hz: float, time_grid_hz: float) -> np.ndarray:
+    """The sim times (s) of control steps first .. first + count - 1: on the plant's physics
+    grid (its step index times 1/time_grid_hz, the plant's own float) when time_grid_hz > 0."""
+    k = np.arange(first, first + count)
     if time_grid_hz > 0.0:
-        return round(t_ns * time_grid_hz / 1e9) * (1.0 / time_grid_hz)
-    return t_ns / 1e9
+        return np.rint(k * (time_grid_hz / control_rate_hz)).astype(np.int64) * (1.0 / time_grid_hz)
+    return k * (1.0 / control_rate_hz)
 
 
 class TrajectoryNode(Node):
     NODE_NAME = "fxtsmc_trajectory"
 
     def __init__(self) -> None:
-        super().__init__(self.NODE_NAME, parameter_overrides=[Parameter("use_sim_time", value=True)])
+        super().__init__(self.NODE_NAME)
         # parameters, from the one table (fxtsmc_sim.node_parameters)
         values = check_values(TRAJECTORY_PARAMETERS, declare_table(self, TRAJECTORY_PARAMETERS))
         if isinstance(values, str):
             raise ParameterError(values)
         scenario = get_scenario(values["scenario"])
-        self._time_grid_hz = values["time_grid_hz"]
-        self._lead_s, self._horizon_s = values["lead_s"], values["horizon_s"]
-        self._lead_ns = fx.time_to_ns(self._lead_s)
-        self._horizon_ns = horizon_ns(self._horizon_s, self._lead_ns)
+        self._time_grid_hz, self._control_rate_hz = values["time_grid_hz"], values["control_rate_hz"]
+        self._apply(values)
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(TRAJECTORY_PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        # the last stamp sent ahead (the last tick handled and the reset epoch: the stamp rule, below)
-        self._ahead_ns = None
+        self._next_k = None  # the first control step not yet sent (None: a run's first tick is to come)
         self._refused_ticks = 0
         self._joints = scenario.robot.joint_names
         self._reference = scenario.reference
@@ -75,16 +79,19 @@ class TrajectoryNode(Node):
         self.create_subscription(Clock, fx.TOPIC_CLOCK, self._on_clock, fx.LOOP_QOS, raw=True)
         self._ticks = stamp_rule_following_the_plant(self)  # the last tick handled, the reset epoch
 
+    def _apply(self, values: dict) -> None:
+        """window_s and horizon_s, in control steps (a window holds at least one point)."""
+        self._window_s, self._horizon_s = values["window_s"], values["horizon_s"]
+        self._window_points = max(1, round(self._window_s * self._control_rate_hz))
+        self._last_k = round(self._horizon_s * self._control_rate_hz) if self._horizon_s > 0.0 else None
+
     def _on_set_parameters(self, parameters) -> SetParametersResult:
-        """Validate, then apply from the next clock tick (scenario and time_grid_hz are
-        read-only: rclpy refuses them before this is called)."""
+        """Validate, then apply from the next clock tick (scenario and the grids are read-only:
+        rclpy refuses them before this is called)."""
         checked = check_values(TRAJECTORY_PARAMETERS, {p.name: p.value for p in parameters})
         if isinstance(checked, str):
             return SetParametersResult(successful=False, reason=checked)
-        self._lead_s = checked.get("lead_s", self._lead_s)
-        self._horizon_s = checked.get("horizon_s", self._horizon_s)
-        self._lead_ns = fx.time_to_ns(self._lead_s)
-        self._horizon_ns = horizon_ns(self._horizon_s, self._lead_ns)
+        self._apply({"window_s": self._window_s, "horizon_s": self._horizon_s, **checked})
         return SetParametersResult(successful=True)
 
     def _on_clock(self, raw: bytes) -> None:
@@ -96,24 +103,27 @@ class TrajectoryNode(Node):
                 f"clock tick refused ({self._refused_ticks} so far): {self._ticks.reason(t_ns, verdict)}",
                 throttle_duration_sec=WARN_PERIOD_S)
             return
+        k = round(t_ns * self._control_rate_hz / 1e9)  # the control step of the tick
         if verdict == fx.NEW_RUN:  # the plant was reset: a first tick again
-            self._ahead_ns = None
+            self._next_k = None
             self.get_logger().info(f"new run (reset epoch {self._ticks.run_epoch}) from t = {t_ns / 1e9:.9f} s")
-        if verdict == fx.REPEAT or self._ahead_ns != t_ns:  # the plant republished it, or not sent ahead
-            self._publish(t_ns)
-        if self._lead_ns:  # the stamp the plant will give that time (its grid, when it has one)
-            ahead_ns = t_ns + self._lead_ns
-            if self._time_grid_hz > 0.0:
-                ahead_ns = fx.time_to_ns(sample_time_s(ahead_ns, self._time_grid_hz))
-            if self._horizon_ns is None or ahead_ns <= self._horizon_ns:
-                self._ahead_ns = ahead_ns
-                self._publish(ahead_ns)
+        if verdict == fx.REPEAT:
+            if self._next_k > k:  # republished: the points from t on again
+                self._publish(k, self._next_k - k)
+        else:  # nothing before the tick: its points are of no use any more
+            self._next_k = k if self._next_k is None else max(self._next_k, k)
+        while self._next_k <= k + self._window_points and (self._last_k is None or self._next_k <= self._last_k):
+            count = self._window_points if self._last_k is None else min(
+                self._window_points, self._last_k + 1 - self._next_k)
+            self._publish(self._next_k, count)
+            self._next_k += count
         self._ticks.handled(t_ns)
 
-    def _publish(self, t_ns: int) -> None:
-        sample = self._reference.sample(sample_time_s(t_ns, self._time_grid_hz))
-        self._reference_pub.publish(
-            wire.reference_bytes(self._joints, sample.q_d, sample.q_dot_d, sample.q_ddot_d, t_ns))
+    def _publish(self, first: int, count: int) -> None:
+        times = point_times(first, count, self._control_rate_hz, self._time_grid_hz)
+        samples = self._reference.sample_many(times)
+        self._reference_pub.publish(wire.reference_window_bytes(
+            self._joints, [fx.time_to_ns(t) for t in times.tolist()], *samples))
 
 
 def main(args=None) -> None:

@@ -56,7 +56,7 @@ def node_commands(plan: BringupPlan, params_file: Path) -> list[tuple[str, list[
     return [
         ("trajectory", [python, "-m", "fxtsmc_sim.trajectory_node",
                         *ros_args(f"scenario:={plan.scenario}", f"time_grid_hz:={plan.physics_rate_hz}",
-                                  f"lead_s:={1.0 / plan.control_rate_hz!r}", f"horizon_s:={plan.duration_s!r}")]),
+                                  f"control_rate_hz:={plan.control_rate_hz}", f"horizon_s:={plan.duration_s!r}")]),
         ("controller", [python, "-m", "fxtsmc_controller.controller_node",
                         "--ros-args", "--params-file", str(params_file),
                         *ros_args(f"law:={plan.law}", f"switching:={plan.switching}",

@@ -86,19 +86,11 @@ class Tape:
 
 
 def reference_table(reference, times: np.ndarray) -> list[ReferenceSample]:
-    """`reference.sample(t)` for each t in `times`. For a SinusoidSum, the formula of its
-    `sample` on all times at once: the same elementwise products and the same reductions over
-    the six sinusoids (the contiguous last axis, summed in the same order), so the same floats
-    (checked bit for bit on the paper tapes, docs/performance.md); else sample by sample."""
+    """`reference.sample(t)` for each t in `times`: all at once for a SinusoidSum (its
+    `sample_many`, the same floats), else sample by sample."""
     if not isinstance(reference, SinusoidSum):
         return [reference.sample(t) for t in times.tolist()]
-    angle = reference.frequency * times[:, None, None] + reference.phase
-    sin, cos = np.sin(angle), np.cos(angle)
-    a_w = reference.amplitude * reference.frequency
-    q_d = reference.offset + np.sum(reference.amplitude * sin, axis=2)
-    q_dot_d = np.sum(a_w * cos, axis=2)
-    q_ddot_d = -np.sum(a_w * reference.frequency * sin, axis=2)
-    return [ReferenceSample(*row) for row in zip(q_d, q_dot_d, q_ddot_d)]
+    return [ReferenceSample(*row) for row in zip(*reference.sample_many(times))]
 
 
 def run_closed_loop(

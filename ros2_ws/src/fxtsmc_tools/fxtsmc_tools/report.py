@@ -6,7 +6,7 @@ The metrics come from the controller's diagnostics (t, e, ė, τ of every answer
 to the same accumulator as the live bring-up, in the same order, so the numbers are the live
 run's. Like the live run, they leave out the answer to the plant's last state (the horizon,
 the last /clock of the bag), which no physics step follows. /joint_states, /reference and
-/perturbation add q, q_d and τ_p to the figures.
+/perturbation (windows: every point at its time) add q, q_d and τ_p to the figures.
 
 The law and switching that ran are read by name from the diagnostics' labels (law=NAME,
 switching=NAME; a bag recorded before the names holds their positions, read with
@@ -116,9 +116,12 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
                 msg = decode(message, JointState)
                 series.add(fx.ns_from_stamp(msg.header.stamp) / 1e9, q=np.array(msg.position))
             elif message.topic == fx.TOPIC_REFERENCE:
-                msg = decode(message, JointTrajectory)
+                msg = decode(message, JointTrajectory)  # a window: every point at its own time
+                start_ns = fx.ns_from_stamp(msg.header.stamp)
                 if msg.points:
-                    series.add(fx.ns_from_stamp(msg.header.stamp) / 1e9, q_d=np.array(msg.points[0].positions))
+                    series.add(np.array([start_ns + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
+                                         for p in msg.points]) / 1e9,
+                               q_d=np.array([p.positions for p in msg.points]))
             else:
                 blocks = fx.decode_blocks(decode(message, Float64MultiArray))
                 series.add(blocks["t"], tau_p=blocks["tau_p"])
