@@ -91,6 +91,40 @@ def params_file_for(scenario: str) -> Path:
     return get_scenario(scenario).robot.params_file
 
 
+def boot_clock_s() -> float:
+    """Now on CLOCK_BOOTTIME, the clock the kernel's process start times are on."""
+    return time.clock_gettime(time.CLOCK_BOOTTIME)
+
+
+def process_started_at() -> float:
+    """When the kernel started this process, on CLOCK_BOOTTIME (/proc/self/stat's starttime, in
+    clock ticks, truncated: at most 1/SC_CLK_TCK early), so interpreter start and imports count."""
+    fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()  # the name may hold spaces
+    return int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22, starttime
+
+
+class StartupPhases:
+    """Wall seconds of each phase from `started_at` (CLOCK_BOOTTIME) to the first control step,
+    each phase ending at its `end` call; they sum to `total_s`."""
+
+    def __init__(self, started_at: float) -> None:
+        self.started_at = self.last = started_at
+        self.phases: dict[str, float] = {}
+
+    def end(self, phase: str) -> None:
+        now = boot_clock_s()
+        self.phases[phase] = self.phases.get(phase, 0.0) + now - self.last
+        self.last = now
+
+    @property
+    def total_s(self) -> float:
+        return self.last - self.started_at
+
+    def line(self) -> str:
+        return (f"start-up {self.total_s:.2f} s: "
+                + ", ".join(f"{phase} {seconds:.2f}" for phase, seconds in self.phases.items()))
+
+
 class _Progress:
     """One line on stderr: sim time / horizon and steps per wall second, at most twice a second."""
 
@@ -160,8 +194,14 @@ def _recorder_hears_everything(node) -> bool:
                for topic in RECORDED_TOPICS)
 
 
-def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tuple[int, dict]:
-    """Run the graph for `plan`; (exit code, result dict with the metrics and run facts)."""
+def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
+                started_at: float | None = None) -> tuple[int, dict]:
+    """Run the graph for `plan`; (exit code, result dict with the metrics and run facts).
+    `startup_s` in the result is from `started_at` (CLOCK_BOOTTIME; `fxtsmc bringup` passes its
+    process's start, process_started_at(); default: this call) to the first control step (the
+    first diagnostics heard), `startup_phases` its parts; None and the phases so far when the
+    run failed before it."""
+    startup = StartupPhases(boot_clock_s() if started_at is None else started_at)
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
@@ -177,6 +217,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
     from fxtsmc_tools.processes import ProcessGroup
 
+    startup.end("python+imports")
     env = dict(os.environ if env is None else env)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", SWITCH, PROFILES_VARIABLE)
@@ -190,6 +231,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
                                                         plan.switching))
 
     def on_diagnostics(raw: bytes) -> None:
+        if "first step" not in startup.phases:
+            startup.end("first step")
         blocks = decode(raw)
         state["last_at"] = time.monotonic()
         state["counters"] = {name: int(blocks[name][0]) for name in ("bad_joint_states", "bad_references")}
@@ -208,6 +251,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     executor = watcher_executor()
     executor.add_node(node)
+    startup.end("rclpy init")
     progress = _Progress(plan)
     exit_code, failure = 0, None
     started_at = running_since = time.monotonic()
@@ -221,6 +265,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
                and time.monotonic() - started_at < DISCOVERY_WINDOW_S):
             executor.spin_once(timeout_sec=0.02)
         _refuse_a_second_graph(_another_graph(node, 0))
+        startup.end("discovery check")
         if plan.bag_dir is not None:  # its log goes into the bag folder once it has finished
             recorder_log = tempfile.TemporaryFile()
             group.start("recorder", recorder_command(plan.bag_dir), stdout=recorder_log, stderr=recorder_log)
@@ -234,8 +279,10 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
             if group.exited() or time.monotonic() - started_at > STALL_TIMEOUT_S:
                 raise RuntimeError("the nodes did not come up: " + (
                     ", ".join(f"{c.name} exited with {c.returncode}" for c in group.exited()) or "timed out"))
+        startup.end("nodes up")
         parameters = _parameters_in_force(node, PARAMETER_NODES)
         executor.add_node(node)  # the parameter calls spun it on rclpy's global executor
+        startup.end("parameters")
         settle_until = time.monotonic() + SETTLE_S
         while time.monotonic() < settle_until:
             executor.spin_once(timeout_sec=0.05)
@@ -243,16 +290,22 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         # Who listens to each topic of the graph (this monitor and a recorder included): every
         # topic carries one message per step, so their sum is the DDS deliveries per step.
         subscribers = {topic: node.count_subscribers(topic) for topic in RECORDED_TOPICS}
+        startup.end("settle")
         start_client.call_async(Trigger.Request())
         state["last_at"] = running_since = time.monotonic()
         # Done when the controller has answered the plant's last state, the one at the horizon.
         checked_at = time.monotonic()
+        startup_printed = False
         while not state["final"]:
             executor.spin_once(timeout_sec=0.05)
+            if not startup_printed and "first step" in startup.phases:
+                print(startup.line(), file=sys.stderr, flush=True)  # once, before any progress line
+                startup_printed = True
             if time.monotonic() - checked_at < CHECK_PERIOD_S:
                 continue
             checked_at = time.monotonic()
-            progress.show(state["t"], state["steps"])
+            if startup_printed:
+                progress.show(state["t"], state["steps"])
             dead = group.exited()
             if dead:
                 raise RuntimeError(", ".join(f"{c.name} exited with {c.returncode}" for c in dead))
@@ -296,6 +349,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes, "subscribers": subscribers,
         "bag": None if plan.bag_dir is None else str(plan.bag_dir),
         **state["counters"], **state["names"], "wall_time_s": wall, "run_wall_time_s": running,
+        "startup_s": startup.total_s if "first step" in startup.phases else None,
+        "startup_phases": startup.phases,
         "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / wall,
     }
     if failure:

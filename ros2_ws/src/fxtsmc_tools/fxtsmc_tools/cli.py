@@ -277,7 +277,7 @@ def _join_domain(choice: int | str) -> int:
 
 
 def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from fxtsmc_tools.bringup import BringupPlan, default_bag_dir, run_bringup
+    from fxtsmc_tools.bringup import BringupPlan, default_bag_dir, process_started_at, run_bringup
     from fxtsmc_tools.tables import metrics_table
 
     scenario, duration = _scenario_and_duration(args, parser, in_process=False)  # the graph holds no tape
@@ -301,7 +301,7 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         except RuntimeError as error:
             print(f"fxtsmc bringup: {error}", file=sys.stderr)
             return 1
-    code, result = run_bringup(plan)
+    code, result = run_bringup(plan, started_at=process_started_at())  # start-up counts the interpreter's
     if code == 0 and bag_dir is not None and args.plots is not None:
         from fxtsmc_tools.report import ReportError, analyse_bag
 
@@ -326,7 +326,8 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     title = (f"fxtsmc bringup: {scenario.name} ({scenario.description}), {args.mode}, control "
              f"{args.control_rate:g} Hz, physics {args.physics_rate:g} Hz, {duration:g} s, through the ROS graph")
     print(metrics_table(result, title=title, paper_columns=scenario.name == "paper68"))
-    print(f"wall time {result['wall_time_s']:.2f} s, {result['steps_per_s']:.0f} physics steps/s")
+    print(f"wall time {result['wall_time_s']:.2f} s (start-up {result['startup_s']:.2f} s), "
+          f"{result['steps_per_s']:.0f} physics steps/s")
     if bag_dir is not None:
         print(f"recorded: {bag_dir}  (fxtsmc report {bag_dir}; ros2 bag info {bag_dir})")
     if "figures" in result:
