@@ -127,7 +127,7 @@ def test_the_rate_curve_at_a_physics_rate_beyond_the_step_limit_is_refused():
 
 def test_a_run_beyond_the_memory_budget_is_refused():
     # An hour at 10 kHz fits the step limit but not the in-process tape: about 46 GiB.
-    result = run([*FXTSMC, "simulate", "--scenario", "paper68", "--duration", "3600"])
+    result = run([*FXTSMC, "simulate", "--scenario", "paper68", "--control-rate", "10000", "--duration", "3600"])
     assert_one_line(result, EXIT_USAGE, "GiB in memory", "budget of 4 GiB", "at most")
 
 
@@ -285,7 +285,8 @@ def _interrupted(argv: list[str], after_s: float, tmp_path) -> tuple[subprocess.
 
 
 def test_an_interrupted_simulation_is_one_line_and_130(tmp_path):
-    result, _ = _interrupted([*FXTSMC, "simulate", "--scenario", "paper68"], 3.0, tmp_path)
+    # 10 kHz control: far longer than the 3 s before the Ctrl-C (the default 1 kHz may end first)
+    result, _ = _interrupted([*FXTSMC, "simulate", "--scenario", "paper68", "--control-rate", "10000"], 3.0, tmp_path)
     assert_one_line(result, INTERRUPTED_EXIT, "fxtsmc simulate: interrupted")  # before: KeyboardInterrupt
 
 

@@ -1,6 +1,6 @@
 """`fxtsmc`: the suite's command line.
 
-    fxtsmc simulate --scenario paper68 --control-rate HZ --physics-rate HZ [--duration S] [--json]
+    fxtsmc simulate --scenario paper68 [--control-rate HZ] [--physics-rate HZ] [--duration S] [--json]
     fxtsmc simulate --scenario paper68 --continuous [--solver rk45|rk4] [--max-step S] [--rtol R]
                     [--zero-crossing] [--json]
     fxtsmc bringup --scenario paper68 [--mode lockstep|free] [--duration S] [--json]
@@ -150,9 +150,23 @@ def run_problem(n_joints: int, duration_s: float, control_rate_hz: float, physic
     return None
 
 
+def _resolve_control_rate(args: argparse.Namespace) -> None:
+    """--control-rate when not given: RUN_CONTROL_RATE_HZ, or with --continuous the tape's default
+    grid (SolverOptions.sample_rate_hz)."""
+    if args.control_rate is None:
+        if getattr(args, "continuous", False):
+            from fxtsmc_tools.continuous import SolverOptions
+
+            args.control_rate = SolverOptions.sample_rate_hz
+        else:
+            args.control_rate = RUN_CONTROL_RATE_HZ
+
+
 def _scenario_and_duration(args: argparse.Namespace, parser: argparse.ArgumentParser, *, in_process: bool = True):
     """The scenario and horizon of a run, checked by run_problem; argparse's error otherwise."""
     from fxtsmc_sim.scenarios import get_scenario
+
+    _resolve_control_rate(args)
 
     scenario = get_scenario(args.scenario)
     duration = scenario.duration_s if args.duration is None else args.duration
@@ -383,8 +397,12 @@ def _number_list(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"expected comma-separated positive numbers, got {text!r}") from error
 
 
+RUN_CONTROL_RATE_HZ = 1000.0  # simulate's and bringup's default control rate: what `make demo` runs
+
+
 def add_rate_arguments(command: argparse.ArgumentParser, control_rate_hz: float = 10000.0) -> None:
-    """--control-rate and --physics-rate (default 10 kHz), as every run command takes them."""
+    """--control-rate (default `control_rate_hz`) and --physics-rate (default 10 kHz), as every
+    run command takes them."""
     command.add_argument("--control-rate", type=positive_number, default=control_rate_hz, metavar="HZ",
                          help=f"law sampling rate; the torque is held in between (default {control_rate_hz:g})")
     command.add_argument("--physics-rate", type=positive_number, default=10000.0, metavar="HZ",
@@ -401,7 +419,8 @@ def add_duration_argument(command: argparse.ArgumentParser, what: str = "simulat
 
 def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
     command.add_argument("--scenario", required=True, choices=sorted(scenarios))
-    add_rate_arguments(command)
+    add_rate_arguments(command, control_rate_hz=RUN_CONTROL_RATE_HZ)  # one default for both: the same tables
+    command.set_defaults(control_rate=None)  # resolved by _resolve_control_rate (--continuous has its own)
     add_duration_argument(command)
     command.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     from fxtsmc_controller.laws import LAW_NAMES
@@ -476,7 +495,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_arguments(simulate, SCENARIOS)
     simulate.add_argument("--continuous", action="store_true",
                           help="integrate the analytic model with the law in every RHS call (no PyBullet, no "
-                               "sampling); --control-rate is then the tape's sample grid")
+                               "sampling); --control-rate is then the tape's sample grid (default 10000)")
     simulate.add_argument("--solver", choices=("rk45", "rk4"), default="rk45",
                           help="with --continuous: rk45 = Dormand-Prince (Simulink ode45, default) or "
                                "fixed-step rk4 (Simulink ode4)")
