@@ -8,6 +8,7 @@ hears the plant's /clock past MID_RUN_S of sim time, i.e. by the run's own clock
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -125,6 +126,19 @@ def test_bringup_gives_the_in_process_numbers_bit_for_bit(paper68_run):
     assert live["steps"] == STEPS and live["exit_codes"] == {"plant": 0, "controller": 0, "trajectory": 0,
                                                               "recorder": 0}
     assert "Traceback" not in err and "t =" in err  # the progress line
+
+
+def test_the_start_up_is_timed_by_phase(paper68_run):
+    """`startup_s`: from the command's process start to the first control step, in phases that
+    follow each other (printed once on stderr)."""
+    live, _, err, _ = paper68_run
+    phases = live["startup_phases"]
+    assert list(phases)[0] == "python+imports" and list(phases)[-1] == "first step"
+    assert {"nodes up", "parameters"} <= set(phases)
+    assert all(seconds >= 0.0 for seconds in phases.values()) and phases["python+imports"] > 0.0
+    assert 0.0 < live["startup_s"] < phases["python+imports"] + live["wall_time_s"]
+    assert sum(phases.values()) <= live["startup_s"] + 1e-9
+    assert len(re.findall(r"^start-up \d+\.\d\d s: python\+imports \d", err, re.M)) == 1
 
 
 def test_the_demo_run_holds_the_in_process_floats_bit_for_bit(paper68_run):

@@ -20,7 +20,7 @@ FAILED_NODE_EXIT = 3  # a node died, the recorder failed, or the run stalled
 INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
 STALL_TIMEOUT_S = 60.0  # wall seconds without a new diagnostics message
 CHECK_PERIOD_S = 0.1  # wall; how often the run loop looks at the processes and the progress
-SETTLE_S = 1.0  # wall: seeing a publisher in the graph precedes its side of the match
+POLL_PERIOD_S = 0.01  # wall; how often start-up looks at the graph
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +73,7 @@ RECORDED_TOPICS = (  # every topic of the graph
 )
 LOOP_TOPICS = RECORDED_TOPICS[:-1]  # each published by exactly one node of the graph
 RECORDER_NODE = "rosbag2_recorder"
+BRINGUP_NODE = "fxtsmc_bringup"
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint whose node is not yet discovered
 DISCOVERY_WINDOW_S = 3.0  # wall: time to hear a graph already running in the domain (measured: < 2.3 s)
 PARAMETER_NODES = ("/fxtsmc_controller", "/fxtsmc_plant", "/fxtsmc_trajectory")
@@ -144,36 +145,60 @@ class _Progress:
         print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
 
 
-PARAMETER_CALL_TIMEOUT_S = 5.0  # wall, one GetParameters call; tried again until STALL_TIMEOUT_S
+PARAMETER_RETRY_S = 0.5  # wall: a parameter call unanswered this long is made again
 
 
-def _parameters_in_force(node, names: tuple[str, ...]) -> dict:
-    """{node: {ros__parameters: {...}}} of the named nodes, as `ros2 param dump` writes them.
-    A call that times out is made again (on a loaded machine a service may drop its first
-    response while its reply channel is still being matched), up to STALL_TIMEOUT_S per node."""
-    from fxtsmc_tools.ros2cli.param import Remote, parameters_of
+class _ParameterFetch:
+    """{node: {ros__parameters: {...}}} of the named nodes, as `ros2 param dump` writes them:
+    each node asked as soon as its services are seen, the answers taken by the run's executor,
+    so the parameters come in while the other nodes start. A call unanswered for
+    PARAMETER_RETRY_S is made again (a response the service sends before its reply writer has
+    matched our reader is lost; the calls change nothing, the first answer counts). Create it
+    after the bring-up's own subscriptions: a participant handles another's endpoints in the
+    order they were announced, so a node that answers has matched those subscriptions too."""
 
-    parameters = {}
-    for name in names:
-        deadline = time.monotonic() + STALL_TIMEOUT_S
-        while True:
-            try:
-                parameters[name.lstrip("/")] = {
-                    "ros__parameters": parameters_of(Remote(node, name, PARAMETER_CALL_TIMEOUT_S))}
-                break
-            except RuntimeError:
-                if time.monotonic() > deadline:
-                    raise
-    return parameters
+    def __init__(self, node, names: tuple[str, ...]) -> None:
+        from rcl_interfaces.srv import GetParameters, ListParameters
+
+        self._requests = {"list": ListParameters.Request, "get": GetParameters.Request}
+        self._calls = {name.lstrip("/"): {"list": node.create_client(ListParameters, f"{name}/list_parameters"),
+                                          "get": node.create_client(GetParameters, f"{name}/get_parameters"),
+                                          "names": None, "future": None, "asked_at": 0.0} for name in names}
+        self.parameters: dict = {}
+
+    def done(self) -> bool:
+        """Take the answers in, ask what is due; whether every node's parameters are in."""
+        from fxtsmc_tools.ros2cli.param import nested_parameters
+
+        now = time.monotonic()
+        for name, call in self._calls.items():
+            future = call["future"]
+            if name in self.parameters:
+                continue
+            if future is not None and future.done() and future.result() is not None:
+                if call["names"] is None:
+                    call["names"], call["future"] = sorted(future.result().result.names), None
+                else:
+                    self.parameters[name] = {"ros__parameters": nested_parameters(call["names"],
+                                                                                  future.result().values)}
+                    continue
+            stage = "list" if call["names"] is None else "get"
+            if (call["future"] is None or now - call["asked_at"] > PARAMETER_RETRY_S) and call[stage].service_is_ready():
+                request = self._requests[stage]() if stage == "list" else self._requests[stage](names=call["names"])
+                call["future"], call["asked_at"] = call[stage].call_async(request), now
+        return len(self.parameters) == len(self._calls)
 
 
 def _another_graph(node, own_publishers: int) -> list[str]:
     """What shows another graph in this domain: a node of ours by name (names must be unique in
-    a domain), or a loop topic with more than `own_publishers` publishers. Subscribers (a
-    `ros2 topic echo`, a recorder) are welcome."""
+    a domain), another bring-up's node, or a loop topic with more than `own_publishers`
+    publishers. Subscribers (a `ros2 topic echo`, a recorder) are welcome."""
     ours = {name.lstrip("/") for name in PARAMETER_NODES}
-    nodes = sorted({f"/{name}" for name, _ in node.get_node_names_and_namespaces() if name in ours})
+    names = [name for name, _ in node.get_node_names_and_namespaces()]
+    nodes = sorted({f"/{name}" for name in names if name in ours})
     found = [f"nodes {', '.join(nodes)}"] if nodes and own_publishers == 0 else []
+    if names.count(BRINGUP_NODE) > 1:  # another bring-up: its graph runs, or is about to
+        found.append(f"nodes /{BRINGUP_NODE}")
     for topic in LOOP_TOPICS:
         publishers = node.get_publishers_info_by_topic(topic)
         if len(publishers) > own_publishers:
@@ -246,7 +271,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
 
     others_here = participants_in_domain(int(os.environ.get("ROS_DOMAIN_ID", "0")), MAX_PARTICIPANTS)
     init_rclpy()
-    node = Node("fxtsmc_bringup")
+    node = Node(BRINGUP_NODE)
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS, raw=True)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     executor = watcher_executor()
@@ -271,26 +296,26 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
             group.start("recorder", recorder_command(plan.bag_dir), stdout=recorder_log, stderr=recorder_log)
         for name, argv in node_commands(plan, params_file_for(plan.scenario)):
             group.start(name, argv)
-        # Start the clock only once the plant serves ~/start, we hear the controller, and the
-        # recorder subscribes to every topic (so the bag misses nothing from t = 0).
-        while not (start_client.service_is_ready() and node.count_publishers(fx.TOPIC_DIAGNOSTICS)
-                   and (plan.bag_dir is None or _recorder_hears_everything(node))):
-            executor.spin_once(timeout_sec=0.05)
+        # Start the clock only once the plant serves ~/start, we hear the controller, the
+        # recorder subscribes to every topic (so the bag misses nothing from t = 0), and every
+        # node has answered for its parameters (which shows it has matched our subscriptions).
+        fetch = _ParameterFetch(node, PARAMETER_NODES)
+        while not fetch.done() or "nodes up" not in startup.phases:
+            if "nodes up" not in startup.phases and (
+                    start_client.service_is_ready() and node.count_publishers(fx.TOPIC_DIAGNOSTICS)
+                    and (plan.bag_dir is None or _recorder_hears_everything(node))):
+                startup.end("nodes up")
+                continue
+            executor.spin_once(timeout_sec=POLL_PERIOD_S)
             if group.exited() or time.monotonic() - started_at > STALL_TIMEOUT_S:
                 raise RuntimeError("the nodes did not come up: " + (
                     ", ".join(f"{c.name} exited with {c.returncode}" for c in group.exited()) or "timed out"))
-        startup.end("nodes up")
-        parameters = _parameters_in_force(node, PARAMETER_NODES)
-        executor.add_node(node)  # the parameter calls spun it on rclpy's global executor
+        parameters = fetch.parameters
         startup.end("parameters")
-        settle_until = time.monotonic() + SETTLE_S
-        while time.monotonic() < settle_until:
-            executor.spin_once(timeout_sec=0.05)
         _refuse_a_second_graph(_another_graph(node, 1))  # one started with this one
         # Who listens to each topic of the graph (this monitor and a recorder included): every
         # topic carries one message per step, so their sum is the DDS deliveries per step.
         subscribers = {topic: node.count_subscribers(topic) for topic in RECORDED_TOPICS}
-        startup.end("settle")
         start_client.call_async(Trigger.Request())
         state["last_at"] = running_since = time.monotonic()
         # Done when the controller has answered the plant's last state, the one at the horizon.

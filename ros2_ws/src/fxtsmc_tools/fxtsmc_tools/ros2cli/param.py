@@ -167,10 +167,15 @@ def _insert(tree: dict, dotted_name: str, value) -> None:
 
 def parameters_of(remote: Remote) -> dict:
     """Every parameter of the remote node, nested at the dots, as plain Python values."""
+    names = sorted(remote.call("list_parameters", None).result.names)
+    return nested_parameters(names, remote.call("get_parameters", names).values)
+
+
+def nested_parameters(names: list[str], values: list) -> dict:
+    """ParameterValue messages by name, nested at the dots, as plain Python values (as
+    `ros2 param dump` writes them)."""
     from rclpy.parameter import parameter_value_to_python
 
-    names = sorted(remote.call("list_parameters", None).result.names)
-    values = remote.call("get_parameters", names).values
     parameters: dict = {}
     for name, value in zip(names, values):
         plain = parameter_value_to_python(value)
