@@ -219,6 +219,28 @@ def _recorder_hears_everything(node) -> bool:
                for topic in RECORDED_TOPICS)
 
 
+RECORDER_PRELOAD = ("fxtsmc_tools.bag.main", "fxtsmc_tools.bag.recorder")  # what `bag record` imports
+
+
+def gated(argv: list[str], preload: tuple[str, ...] = ()) -> list[str]:
+    """`python -m MODULE ARGS` as a process that imports MODULE (and `preload`) at once and runs
+    it at _release (fxtsmc_tools.gated)."""
+    python, option, module, *arguments = argv
+    assert option == "-m", argv
+    return [python, "-m", "fxtsmc_tools.gated", *[x for name in preload for x in ("--preload", name)],
+            "-m", module, *arguments]
+
+
+def _release(group) -> None:
+    """Let every gated process run its module (each creates its node now)."""
+    for child in group.children:
+        try:
+            child.process.stdin.write(b"\n")
+            child.process.stdin.close()
+        except BrokenPipeError:  # it has ended: the start-up loop reports its exit code
+            pass
+
+
 def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
                 started_at: float | None = None) -> tuple[int, dict]:
     """Run the graph for `plan`; (exit code, result dict with the metrics and run facts).
@@ -227,33 +249,53 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
     first diagnostics heard), `startup_phases` its parts; None and the phases so far when the
     run failed before it."""
     startup = StartupPhases(boot_clock_s() if started_at is None else started_at)
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.node import Node
-    from std_msgs.msg import Float64MultiArray
-    from std_srvs.srv import Trigger
+    import subprocess
 
-    from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_msgs_py import wire
-    from fxtsmc_msgs_py.dds_transport import PROFILES_VARIABLE, SWITCH, init_rclpy
-    from fxtsmc_msgs_py.loop_executor import watcher_executor
-    from fxtsmc_sim.metrics import MetricsAccumulator
-    from fxtsmc_sim.scenarios import get_scenario
-    from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
+    from fxtsmc_msgs_py.dds_transport import PROFILES_VARIABLE, SWITCH
     from fxtsmc_tools.processes import ProcessGroup
 
-    startup.end("python+imports")
     env = dict(os.environ if env is None else env)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", SWITCH, PROFILES_VARIABLE)
                        if k in env})
-    accumulator = MetricsAccumulator(get_scenario(plan.scenario).robot.n_joints)
+    startup.end("python+imports")
+    # Every process starts now and imports while this one imports and checks the domain; none
+    # creates its node before _release (fxtsmc_tools.gated).
+    group = ProcessGroup(env)
+    recorder_log = None if plan.bag_dir is None else tempfile.TemporaryFile()  # into the bag folder at the end
+    try:
+        if plan.bag_dir is not None:
+            group.start("recorder", gated(recorder_command(plan.bag_dir), RECORDER_PRELOAD), stdin=subprocess.PIPE,
+                        stdout=recorder_log, stderr=recorder_log)
+        for name, argv in node_commands(plan, params_file_for(plan.scenario)):
+            group.start(name, gated(argv), stdin=subprocess.PIPE)
+        startup.end("processes started")
+        import rclpy
+        from rclpy.executors import ExternalShutdownException
+        from rclpy.node import Node
+        from std_msgs.msg import Float64MultiArray
+        from std_srvs.srv import Trigger
+
+        from fxtsmc_msgs_py import interface as fx
+        from fxtsmc_msgs_py import wire
+        from fxtsmc_msgs_py.dds_transport import init_rclpy
+        from fxtsmc_msgs_py.loop_executor import watcher_executor
+        from fxtsmc_sim.metrics import MetricsAccumulator
+        from fxtsmc_sim.scenarios import get_scenario
+        from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
+
+        accumulator = MetricsAccumulator(get_scenario(plan.scenario).robot.n_joints)
+        # the layout of the law it starts with; a law set at run time is followed (wire.BlocksDecoder)
+        decode = wire.BlocksDecoder(wire.diagnostics_layout(get_scenario(plan.scenario).robot.n_joints, plan.law,
+                                                            plan.switching))
+        others_here = participants_in_domain(int(os.environ.get("ROS_DOMAIN_ID", "0")), MAX_PARTICIPANTS)
+        init_rclpy()
+        node = Node(BRINGUP_NODE)
+    except BaseException:
+        group.stop()
+        raise
     state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}, "names": {}}
     horizon_ns = fx.time_to_ns(plan.duration_s - 0.5 / plan.physics_rate_hz)
-
-    # the layout of the law it starts with; a law set at run time is followed (wire.BlocksDecoder)
-    decode = wire.BlocksDecoder(wire.diagnostics_layout(get_scenario(plan.scenario).robot.n_joints, plan.law,
-                                                        plan.switching))
 
     def on_diagnostics(raw: bytes) -> None:
         if "first step" not in startup.phases:
@@ -269,9 +311,6 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         state["steps"] += 1
         state["t"] = float(blocks["t"][0])
 
-    others_here = participants_in_domain(int(os.environ.get("ROS_DOMAIN_ID", "0")), MAX_PARTICIPANTS)
-    init_rclpy()
-    node = Node(BRINGUP_NODE)
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS, raw=True)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     executor = watcher_executor()
@@ -280,7 +319,6 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
     progress = _Progress(plan)
     exit_code, failure = 0, None
     started_at = running_since = time.monotonic()
-    group = ProcessGroup(env)
     parameters = subscribers = None
     try:
         # No node of ours starts where another graph runs: its controller would answer that plant.
@@ -291,11 +329,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
             executor.spin_once(timeout_sec=0.02)
         _refuse_a_second_graph(_another_graph(node, 0))
         startup.end("discovery check")
-        if plan.bag_dir is not None:  # its log goes into the bag folder once it has finished
-            recorder_log = tempfile.TemporaryFile()
-            group.start("recorder", recorder_command(plan.bag_dir), stdout=recorder_log, stderr=recorder_log)
-        for name, argv in node_commands(plan, params_file_for(plan.scenario)):
-            group.start(name, argv)
+        _release(group)
         # Start the clock only once the plant serves ~/start, we hear the controller, the
         # recorder subscribes to every topic (so the bag misses nothing from t = 0), and every
         # node has answered for its parameters (which shows it has matched our subscriptions).

@@ -40,9 +40,9 @@ class ProcessGroup:
         self.children: list[Child] = []
 
     def start(self, name: str, argv: list[str], **popen_kwargs) -> Child:
+        popen_kwargs.setdefault("stdin", subprocess.DEVNULL)
         process = subprocess.Popen(
-            argv, env=self.env, start_new_session=True, preexec_fn=_die_with_parent,
-            stdin=subprocess.DEVNULL, **popen_kwargs,
+            argv, env=self.env, start_new_session=True, preexec_fn=_die_with_parent, **popen_kwargs,
         )
         child = Child(name, process)
         self.children.append(child)
