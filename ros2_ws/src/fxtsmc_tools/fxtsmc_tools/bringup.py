@@ -145,7 +145,7 @@ class _Progress:
         print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
 
 
-PARAMETER_RETRY_S = 0.5  # wall: a parameter call unanswered this long is made again
+PARAMETER_RETRY_S = 0.1  # wall: a parameter call unanswered this long is made again
 
 
 class _ParameterFetch:
