@@ -24,10 +24,14 @@
       <rtps>
         <builtin>
           <!-- a participant repeats its announcement every second (default 3 s): one that
-               joined between two still finds it soon -->
+               joined between two still finds it soon; and every 0.1 s for its first 3 s
+               (default 5 times): the nodes a bring-up starts right after its own participant
+               find it at once, not at its next 1 s announcement (issue 16: the start-up's
+               1 s steps) -->
           <discovery_config>
             <leaseDuration><sec>10</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <initialAnnouncements><count>30</count><period><nanosec>100000000</nanosec></period></initialAnnouncements>
           </discovery_config>
           <metatrafficUnicastLocatorList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
