@@ -20,7 +20,7 @@ FAILED_NODE_EXIT = 3  # a node died, the recorder failed, or the run stalled
 INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
 STALL_TIMEOUT_S = 60.0  # wall seconds without a new diagnostics message
 CHECK_PERIOD_S = 0.1  # wall; how often the run loop looks at the processes and the progress
-SETTLE_S = 1.0  # wall: seeing a publisher in the graph precedes its side of the match
+POLL_PERIOD_S = 0.01  # wall; how often start-up looks at the graph
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +73,7 @@ RECORDED_TOPICS = (  # every topic of the graph
 )
 LOOP_TOPICS = RECORDED_TOPICS[:-1]  # each published by exactly one node of the graph
 RECORDER_NODE = "rosbag2_recorder"
+BRINGUP_NODE = "fxtsmc_bringup"
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint whose node is not yet discovered
 DISCOVERY_WINDOW_S = 3.0  # wall: time to hear a graph already running in the domain (measured: < 2.3 s)
 PARAMETER_NODES = ("/fxtsmc_controller", "/fxtsmc_plant", "/fxtsmc_trajectory")
@@ -89,6 +90,40 @@ def params_file_for(scenario: str) -> Path:
     from fxtsmc_sim.scenarios import get_scenario
 
     return get_scenario(scenario).robot.params_file
+
+
+def boot_clock_s() -> float:
+    """Now on CLOCK_BOOTTIME, the clock the kernel's process start times are on."""
+    return time.clock_gettime(time.CLOCK_BOOTTIME)
+
+
+def process_started_at() -> float:
+    """When the kernel started this process, on CLOCK_BOOTTIME (/proc/self/stat's starttime, in
+    clock ticks, truncated: at most 1/SC_CLK_TCK early), so interpreter start and imports count."""
+    fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()  # the name may hold spaces
+    return int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22, starttime
+
+
+class StartupPhases:
+    """Wall seconds of each phase from `started_at` (CLOCK_BOOTTIME) to the first control step,
+    each phase ending at its `end` call; they sum to `total_s`."""
+
+    def __init__(self, started_at: float) -> None:
+        self.started_at = self.last = started_at
+        self.phases: dict[str, float] = {}
+
+    def end(self, phase: str) -> None:
+        now = boot_clock_s()
+        self.phases[phase] = self.phases.get(phase, 0.0) + now - self.last
+        self.last = now
+
+    @property
+    def total_s(self) -> float:
+        return self.last - self.started_at
+
+    def line(self) -> str:
+        return (f"start-up {self.total_s:.2f} s: "
+                + ", ".join(f"{phase} {seconds:.2f}" for phase, seconds in self.phases.items()))
 
 
 class _Progress:
@@ -110,36 +145,60 @@ class _Progress:
         print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
 
 
-PARAMETER_CALL_TIMEOUT_S = 5.0  # wall, one GetParameters call; tried again until STALL_TIMEOUT_S
+PARAMETER_RETRY_S = 0.1  # wall: a parameter call unanswered this long is made again
 
 
-def _parameters_in_force(node, names: tuple[str, ...]) -> dict:
-    """{node: {ros__parameters: {...}}} of the named nodes, as `ros2 param dump` writes them.
-    A call that times out is made again (on a loaded machine a service may drop its first
-    response while its reply channel is still being matched), up to STALL_TIMEOUT_S per node."""
-    from fxtsmc_tools.ros2cli.param import Remote, parameters_of
+class _ParameterFetch:
+    """{node: {ros__parameters: {...}}} of the named nodes, as `ros2 param dump` writes them:
+    each node asked as soon as its services are seen, the answers taken by the run's executor,
+    so the parameters come in while the other nodes start. A call unanswered for
+    PARAMETER_RETRY_S is made again (a response the service sends before its reply writer has
+    matched our reader is lost; the calls change nothing, the first answer counts). Create it
+    after the bring-up's own subscriptions: a participant handles another's endpoints in the
+    order they were announced, so a node that answers has matched those subscriptions too."""
 
-    parameters = {}
-    for name in names:
-        deadline = time.monotonic() + STALL_TIMEOUT_S
-        while True:
-            try:
-                parameters[name.lstrip("/")] = {
-                    "ros__parameters": parameters_of(Remote(node, name, PARAMETER_CALL_TIMEOUT_S))}
-                break
-            except RuntimeError:
-                if time.monotonic() > deadline:
-                    raise
-    return parameters
+    def __init__(self, node, names: tuple[str, ...]) -> None:
+        from rcl_interfaces.srv import GetParameters, ListParameters
+
+        self._requests = {"list": ListParameters.Request, "get": GetParameters.Request}
+        self._calls = {name.lstrip("/"): {"list": node.create_client(ListParameters, f"{name}/list_parameters"),
+                                          "get": node.create_client(GetParameters, f"{name}/get_parameters"),
+                                          "names": None, "future": None, "asked_at": 0.0} for name in names}
+        self.parameters: dict = {}
+
+    def done(self) -> bool:
+        """Take the answers in, ask what is due; whether every node's parameters are in."""
+        from fxtsmc_tools.ros2cli.param import nested_parameters
+
+        now = time.monotonic()
+        for name, call in self._calls.items():
+            future = call["future"]
+            if name in self.parameters:
+                continue
+            if future is not None and future.done() and future.result() is not None:
+                if call["names"] is None:
+                    call["names"], call["future"] = sorted(future.result().result.names), None
+                else:
+                    self.parameters[name] = {"ros__parameters": nested_parameters(call["names"],
+                                                                                  future.result().values)}
+                    continue
+            stage = "list" if call["names"] is None else "get"
+            if (call["future"] is None or now - call["asked_at"] > PARAMETER_RETRY_S) and call[stage].service_is_ready():
+                request = self._requests[stage]() if stage == "list" else self._requests[stage](names=call["names"])
+                call["future"], call["asked_at"] = call[stage].call_async(request), now
+        return len(self.parameters) == len(self._calls)
 
 
 def _another_graph(node, own_publishers: int) -> list[str]:
     """What shows another graph in this domain: a node of ours by name (names must be unique in
-    a domain), or a loop topic with more than `own_publishers` publishers. Subscribers (a
-    `ros2 topic echo`, a recorder) are welcome."""
+    a domain), another bring-up's node, or a loop topic with more than `own_publishers`
+    publishers. Subscribers (a `ros2 topic echo`, a recorder) are welcome."""
     ours = {name.lstrip("/") for name in PARAMETER_NODES}
-    nodes = sorted({f"/{name}" for name, _ in node.get_node_names_and_namespaces() if name in ours})
+    names = [name for name, _ in node.get_node_names_and_namespaces()]
+    nodes = sorted({f"/{name}" for name in names if name in ours})
     found = [f"nodes {', '.join(nodes)}"] if nodes and own_publishers == 0 else []
+    if names.count(BRINGUP_NODE) > 1:  # another bring-up: its graph runs, or is about to
+        found.append(f"nodes /{BRINGUP_NODE}")
     for topic in LOOP_TOPICS:
         publishers = node.get_publishers_info_by_topic(topic)
         if len(publishers) > own_publishers:
@@ -160,36 +219,87 @@ def _recorder_hears_everything(node) -> bool:
                for topic in RECORDED_TOPICS)
 
 
-def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tuple[int, dict]:
-    """Run the graph for `plan`; (exit code, result dict with the metrics and run facts)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.node import Node
-    from std_msgs.msg import Float64MultiArray
-    from std_srvs.srv import Trigger
+RECORDER_PRELOAD = ("fxtsmc_tools.bag.main", "fxtsmc_tools.bag.recorder")  # what `bag record` imports
 
-    from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_msgs_py import wire
-    from fxtsmc_msgs_py.dds_transport import PROFILES_VARIABLE, SWITCH, init_rclpy
-    from fxtsmc_msgs_py.loop_executor import watcher_executor
-    from fxtsmc_sim.metrics import MetricsAccumulator
-    from fxtsmc_sim.scenarios import get_scenario
-    from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
+
+def gated(argv: list[str], preload: tuple[str, ...] = ()) -> list[str]:
+    """`python -m MODULE ARGS` as a process that imports MODULE (and `preload`) at once and runs
+    it at _release (fxtsmc_tools.gated)."""
+    python, option, module, *arguments = argv
+    assert option == "-m", argv
+    return [python, "-m", "fxtsmc_tools.gated", *[x for name in preload for x in ("--preload", name)],
+            "-m", module, *arguments]
+
+
+def _release(group) -> None:
+    """Let every gated process run its module (each creates its node now)."""
+    for child in group.children:
+        try:
+            child.process.stdin.write(b"\n")
+            child.process.stdin.close()
+        except BrokenPipeError:  # it has ended: the start-up loop reports its exit code
+            pass
+
+
+def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
+                started_at: float | None = None) -> tuple[int, dict]:
+    """Run the graph for `plan`; (exit code, result dict with the metrics and run facts).
+    `startup_s` in the result is from `started_at` (CLOCK_BOOTTIME; `fxtsmc bringup` passes its
+    process's start, process_started_at(); default: this call) to the first control step (the
+    first diagnostics heard), `startup_phases` its parts; None and the phases so far when the
+    run failed before it."""
+    startup = StartupPhases(boot_clock_s() if started_at is None else started_at)
+    import subprocess
+
+    from fxtsmc_msgs_py.dds_transport import PROFILES_VARIABLE, SWITCH
     from fxtsmc_tools.processes import ProcessGroup
 
     env = dict(os.environ if env is None else env)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", SWITCH, PROFILES_VARIABLE)
                        if k in env})
-    accumulator = MetricsAccumulator(get_scenario(plan.scenario).robot.n_joints)
+    startup.end("python+imports")
+    # Every process starts now and imports while this one imports and checks the domain; none
+    # creates its node before _release (fxtsmc_tools.gated).
+    group = ProcessGroup(env)
+    recorder_log = None if plan.bag_dir is None else tempfile.TemporaryFile()  # into the bag folder at the end
+    try:
+        if plan.bag_dir is not None:
+            group.start("recorder", gated(recorder_command(plan.bag_dir), RECORDER_PRELOAD), stdin=subprocess.PIPE,
+                        stdout=recorder_log, stderr=recorder_log)
+        for name, argv in node_commands(plan, params_file_for(plan.scenario)):
+            group.start(name, gated(argv), stdin=subprocess.PIPE)
+        startup.end("processes started")
+        import rclpy
+        from rclpy.executors import ExternalShutdownException
+        from rclpy.node import Node
+        from std_msgs.msg import Float64MultiArray
+        from std_srvs.srv import Trigger
+
+        from fxtsmc_msgs_py import interface as fx
+        from fxtsmc_msgs_py import wire
+        from fxtsmc_msgs_py.dds_transport import init_rclpy
+        from fxtsmc_msgs_py.loop_executor import watcher_executor
+        from fxtsmc_sim.metrics import MetricsAccumulator
+        from fxtsmc_sim.scenarios import get_scenario
+        from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
+
+        accumulator = MetricsAccumulator(get_scenario(plan.scenario).robot.n_joints)
+        # the layout of the law it starts with; a law set at run time is followed (wire.BlocksDecoder)
+        decode = wire.BlocksDecoder(wire.diagnostics_layout(get_scenario(plan.scenario).robot.n_joints, plan.law,
+                                                            plan.switching))
+        others_here = participants_in_domain(int(os.environ.get("ROS_DOMAIN_ID", "0")), MAX_PARTICIPANTS)
+        init_rclpy()
+        node = Node(BRINGUP_NODE)
+    except BaseException:
+        group.stop()
+        raise
     state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}, "names": {}}
     horizon_ns = fx.time_to_ns(plan.duration_s - 0.5 / plan.physics_rate_hz)
 
-    # the layout of the law it starts with; a law set at run time is followed (wire.BlocksDecoder)
-    decode = wire.BlocksDecoder(wire.diagnostics_layout(get_scenario(plan.scenario).robot.n_joints, plan.law,
-                                                        plan.switching))
-
     def on_diagnostics(raw: bytes) -> None:
+        if "first step" not in startup.phases:
+            startup.end("first step")
         blocks = decode(raw)
         state["last_at"] = time.monotonic()
         state["counters"] = {name: int(blocks[name][0]) for name in ("bad_joint_states", "bad_references")}
@@ -201,17 +311,14 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         state["steps"] += 1
         state["t"] = float(blocks["t"][0])
 
-    others_here = participants_in_domain(int(os.environ.get("ROS_DOMAIN_ID", "0")), MAX_PARTICIPANTS)
-    init_rclpy()
-    node = Node("fxtsmc_bringup")
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS, raw=True)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     executor = watcher_executor()
     executor.add_node(node)
+    startup.end("rclpy init")
     progress = _Progress(plan)
     exit_code, failure = 0, None
     started_at = running_since = time.monotonic()
-    group = ProcessGroup(env)
     parameters = subscribers = None
     try:
         # No node of ours starts where another graph runs: its controller would answer that plant.
@@ -221,24 +328,24 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
                and time.monotonic() - started_at < DISCOVERY_WINDOW_S):
             executor.spin_once(timeout_sec=0.02)
         _refuse_a_second_graph(_another_graph(node, 0))
-        if plan.bag_dir is not None:  # its log goes into the bag folder once it has finished
-            recorder_log = tempfile.TemporaryFile()
-            group.start("recorder", recorder_command(plan.bag_dir), stdout=recorder_log, stderr=recorder_log)
-        for name, argv in node_commands(plan, params_file_for(plan.scenario)):
-            group.start(name, argv)
-        # Start the clock only once the plant serves ~/start, we hear the controller, and the
-        # recorder subscribes to every topic (so the bag misses nothing from t = 0).
-        while not (start_client.service_is_ready() and node.count_publishers(fx.TOPIC_DIAGNOSTICS)
-                   and (plan.bag_dir is None or _recorder_hears_everything(node))):
-            executor.spin_once(timeout_sec=0.05)
+        startup.end("discovery check")
+        _release(group)
+        # Start the clock only once the plant serves ~/start, we hear the controller, the
+        # recorder subscribes to every topic (so the bag misses nothing from t = 0), and every
+        # node has answered for its parameters (which shows it has matched our subscriptions).
+        fetch = _ParameterFetch(node, PARAMETER_NODES)
+        while not fetch.done() or "nodes up" not in startup.phases:
+            if "nodes up" not in startup.phases and (
+                    start_client.service_is_ready() and node.count_publishers(fx.TOPIC_DIAGNOSTICS)
+                    and (plan.bag_dir is None or _recorder_hears_everything(node))):
+                startup.end("nodes up")
+                continue
+            executor.spin_once(timeout_sec=POLL_PERIOD_S)
             if group.exited() or time.monotonic() - started_at > STALL_TIMEOUT_S:
                 raise RuntimeError("the nodes did not come up: " + (
                     ", ".join(f"{c.name} exited with {c.returncode}" for c in group.exited()) or "timed out"))
-        parameters = _parameters_in_force(node, PARAMETER_NODES)
-        executor.add_node(node)  # the parameter calls spun it on rclpy's global executor
-        settle_until = time.monotonic() + SETTLE_S
-        while time.monotonic() < settle_until:
-            executor.spin_once(timeout_sec=0.05)
+        parameters = fetch.parameters
+        startup.end("parameters")
         _refuse_a_second_graph(_another_graph(node, 1))  # one started with this one
         # Who listens to each topic of the graph (this monitor and a recorder included): every
         # topic carries one message per step, so their sum is the DDS deliveries per step.
@@ -247,12 +354,17 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         state["last_at"] = running_since = time.monotonic()
         # Done when the controller has answered the plant's last state, the one at the horizon.
         checked_at = time.monotonic()
+        startup_printed = False
         while not state["final"]:
             executor.spin_once(timeout_sec=0.05)
+            if not startup_printed and "first step" in startup.phases:
+                print(startup.line(), file=sys.stderr, flush=True)  # once, before any progress line
+                startup_printed = True
             if time.monotonic() - checked_at < CHECK_PERIOD_S:
                 continue
             checked_at = time.monotonic()
-            progress.show(state["t"], state["steps"])
+            if startup_printed:
+                progress.show(state["t"], state["steps"])
             dead = group.exited()
             if dead:
                 raise RuntimeError(", ".join(f"{c.name} exited with {c.returncode}" for c in dead))
@@ -296,6 +408,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None) -> tupl
         "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes, "subscribers": subscribers,
         "bag": None if plan.bag_dir is None else str(plan.bag_dir),
         **state["counters"], **state["names"], "wall_time_s": wall, "run_wall_time_s": running,
+        "startup_s": startup.total_s if "first step" in startup.phases else None,
+        "startup_phases": startup.phases,
         "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / wall,
     }
     if failure:
