@@ -123,8 +123,7 @@ def test_bringup_gives_the_in_process_numbers_bit_for_bit(paper68_run):
     for key in METRIC_KEYS:
         assert live[key] == in_process[key], key
     assert (live["control_rate_hz"], live["physics_rate_hz"]) == (1000.0, 10000.0)
-    assert live["steps"] == STEPS and live["exit_codes"] == {"plant": 0, "controller": 0, "trajectory": 0,
-                                                              "recorder": 0}
+    assert live["steps"] == STEPS and live["exit_codes"] == {"graph": 0, "recorder": 0}  # the nodes composed
     assert "Traceback" not in err and "t =" in err  # the progress line
 
 
@@ -136,7 +135,8 @@ def test_the_start_up_is_timed_by_phase(paper68_run):
     assert list(phases)[0] == "python+imports" and list(phases)[-1] == "first step"
     assert {"nodes up", "parameters"} <= set(phases)
     assert all(seconds >= 0.0 for seconds in phases.values()) and phases["python+imports"] > 0.0
-    assert 0.0 < live["startup_s"] < phases["python+imports"] + live["wall_time_s"]
+    # wall time: from the same start to every process stopped, the start-up and the run inside it
+    assert 0.0 < live["startup_s"] < live["wall_time_s"] and 0.0 < live["run_wall_time_s"] < live["wall_time_s"]
     assert sum(phases.values()) <= live["startup_s"] + 1e-9
     assert len(re.findall(r"^start-up \d+\.\d\d s: python\+imports \d", err, re.M)) == 1
 
@@ -313,36 +313,38 @@ def test_report_bad_input_is_a_clear_error(paper68_run, tmp_path):
         assert "Traceback" not in result.stderr and result.stderr.startswith("fxtsmc report: error:")
 
 
-def test_a_dying_node_fails_the_bringup_and_leaves_no_orphans(ros_env):
+@pytest.mark.parametrize("options, victim, module", [(("--separate",), "controller", b"controller_node"),
+                                                     ((), "graph", b"fxtsmc_tools.graph")], ids=["separate", "composed"])
+def test_a_dying_node_fails_the_bringup_and_leaves_no_orphans(ros_env, options, victim, module):
     env, tag = _tagged(ros_env)
-    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record")
+    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record", *options)
     try:
         deadline = time.monotonic() + DEADLINE_S
-        controller = []
-        while not controller and time.monotonic() < deadline and process.poll() is None:
-            controller = [pid for pid in _processes_with(tag)
-                          if b"controller_node" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+        found = []
+        while not found and time.monotonic() < deadline and process.poll() is None:
+            found = [pid for pid in _processes_with(tag) if module in Path(f"/proc/{pid}/cmdline").read_bytes()]
             time.sleep(0.2)  # polling
-        assert controller, "the controller never started"
+        assert found, f"the {victim} process never started"
         mid_run_ns = _wait_for_sim_time(ros_env, MID_RUN_S, process)
         assert MID_RUN_S <= mid_run_ns / 1e9 < 10.0 and process.poll() is None, (mid_run_ns, process.poll())
-        os.kill(controller[0], signal.SIGKILL)
+        os.kill(found[0], signal.SIGKILL)
         out, err = process.communicate(timeout=120)
     finally:
         process.kill()
     assert process.returncode == 3
-    assert "controller exited with -9" in err and "every process it started is stopped" in err
+    assert f"{victim} exited with -9" in err and "every process it started is stopped" in err
     assert "Traceback" not in err
     assert _wait_for_no_processes(tag) == []
 
 
-def test_ctrl_c_stops_every_process(ros_env):
+@pytest.mark.parametrize("options, processes", [(("--separate",), 4), ((), 2)], ids=["separate", "composed"])
+def test_ctrl_c_stops_every_process(ros_env, options, processes):
     env, tag = _tagged(ros_env)
-    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record")
+    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record", *options)
     try:
         mid_run_ns = _wait_for_sim_time(ros_env, MID_RUN_S, process)
         assert MID_RUN_S <= mid_run_ns / 1e9 < 10.0 and process.poll() is None, (mid_run_ns, process.poll())
-        assert len(_processes_with(tag)) == 4  # the bring-up and its three nodes
+        assert len(_processes_with(tag)) == processes  # the bring-up and its three nodes, or the one graph
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=120)
     finally:

@@ -177,3 +177,6 @@ def test_qos_is_reliable_keep_last():
     for qos in (fx.STREAM_QOS, fx.LOOP_QOS):
         assert qos.reliability == ReliabilityPolicy.RELIABLE and qos.history == HistoryPolicy.KEEP_LAST
     assert fx.LOOP_QOS.depth == 1 and fx.STREAM_QOS.depth >= 1000  # 1 s of states at 1 kHz
+    # the publishers and the pacing readers (monitor, recorder): keep-all at both ends, DDS flow control
+    for qos in (fx.PUBLISHER_QOS, fx.PACING_QOS):
+        assert qos.reliability == ReliabilityPolicy.RELIABLE and qos.history == HistoryPolicy.KEEP_ALL

@@ -16,17 +16,22 @@ import pytest
 
 from conftest import spin_until
 
-NODES = {"fxtsmc_plant": "fxtsmc_sim.plant_node", "fxtsmc_controller": "fxtsmc_controller.controller_node",
-         "fxtsmc_trajectory": "fxtsmc_sim.trajectory_node"}
+NODES = ("fxtsmc_plant", "fxtsmc_controller", "fxtsmc_trajectory")
+PROCESSES = {  # the nodes a process each, or composed in one (fxtsmc_tools.graph)
+    "separate": {"fxtsmc_plant": "fxtsmc_sim.plant_node", "fxtsmc_controller": "fxtsmc_controller.controller_node",
+                 "fxtsmc_trajectory": "fxtsmc_sim.trajectory_node"},
+    "composed": {"graph": "fxtsmc_tools.graph"},
+}
 DEADLINE_S = 60.0
 
 
 @pytest.mark.parametrize("signals", [(signal.SIGINT,), (signal.SIGINT, signal.SIGINT), (signal.SIGTERM, signal.SIGINT)],
                          ids=["sigint", "sigint-twice", "sigterm-then-sigint"])
-def test_every_node_stops_quietly_on_one_or_two_signals(probe, ros_env, signals):
+@pytest.mark.parametrize("layout", list(PROCESSES))
+def test_every_node_stops_quietly_on_one_or_two_signals(probe, ros_env, signals, layout):
     node, executor = probe
     processes = {name: subprocess.Popen([sys.executable, "-m", module], env=ros_env, stdout=subprocess.PIPE,
-                                        stderr=subprocess.PIPE, text=True) for name, module in NODES.items()}
+                                        stderr=subprocess.PIPE, text=True) for name, module in PROCESSES[layout].items()}
     try:
         assert spin_until(executor, lambda: set(NODES) <= {n for n, _ in node.get_node_names_and_namespaces()},
                           DEADLINE_S)

@@ -9,6 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("lib/" + package_name, ["scripts/graph"]),  # for `ros2 run fxtsmc_tools graph`
     ],
     zip_safe=False,
     maintainer="fxtsmc developers",

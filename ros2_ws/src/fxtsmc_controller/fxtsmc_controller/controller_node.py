@@ -86,9 +86,9 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # publishers
         self._command_pub = self.create_publisher(
-            Float64MultiArray, fx.TOPIC_COMMANDS, fx.STREAM_QOS)
+            Float64MultiArray, fx.TOPIC_COMMANDS, fx.PUBLISHER_QOS)
         self._diagnostics_pub = self.create_publisher(
-            Float64MultiArray, fx.TOPIC_DIAGNOSTICS, fx.STREAM_QOS)
+            Float64MultiArray, fx.TOPIC_DIAGNOSTICS, fx.PUBLISHER_QOS)
         # subscriptions
         self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS, raw=True)
         self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS, raw=True)

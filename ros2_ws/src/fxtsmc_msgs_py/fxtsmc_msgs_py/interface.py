@@ -55,10 +55,18 @@ def _keep_last(depth: int) -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
-# Reliable, volatile, keep-last, in three depths.
-# STREAM_QOS: every publisher, and subscribers that only watch (bag recorders, tests). In
-#   lockstep nothing is lost unless a watcher lags by more than STREAM_DEPTH messages
-#   (1 s of states at 1 kHz); a keep-last writer never blocks the loop.
+# Reliable and volatile.
+# PUBLISHER_QOS: every publisher of the graph's streams, keep-all: a sample stays in the writer
+#   until every reliable reader has it. A reader that asks keep-all too (PACING_QOS) then paces
+#   the writer when it falls behind (DDS flow control: the write waits for room) instead of
+#   losing samples; keep-last readers (the loop's, STREAM_QOS) take what they can and never
+#   make it wait.
+# PACING_QOS: the subscribers that must hear every message of a lockstep run (the bring-up's
+#   monitor, the recorder): a lockstep graph runs no faster than they take its messages.
+#   (Measured: a keep-last reader that lags loses samples at any depth; keep-all at both ends
+#   loses none.)
+# STREAM_QOS: subscribers that only watch (tests, a `ros2 topic echo`), keep-last: they lose
+#   what they fall more than STREAM_DEPTH messages behind on.
 # LOOP_QOS: the subscriptions that close the loop (controller, trajectory, plant). Lockstep
 #   has one state, one clock tick and one command in flight, so depth 1 drops nothing; free-
 #   running, the newest message is the one to act on.
@@ -67,6 +75,9 @@ def _keep_last(depth: int) -> QoSProfile:
 STREAM_DEPTH = 1000
 REFERENCE_DEPTH = 16
 STREAM_QOS = _keep_last(STREAM_DEPTH)
+PUBLISHER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+PACING_QOS = PUBLISHER_QOS
 LOOP_QOS = _keep_last(1)
 REFERENCE_QOS = _keep_last(REFERENCE_DEPTH)
 # EPOCH_QOS: the plant's reset epoch, its writer and every reader. Transient-local with depth 1:

@@ -94,35 +94,44 @@ def flush_publishers(node, timeout_s: float = FLUSH_TIMEOUT_S) -> bool:
 
 
 def spin_node(node_class, args=None) -> None:
-    """Create the node, spin it until SIGINT or SIGTERM, flush its publishers and shut down. A
-    parameter refused at start-up (ParameterError, or rclpy's own refusal while declaring), or a
-    bad FXTSMC_DDS, ends the process with one line on stderr and exit code 2."""
-    name = getattr(node_class, "NODE_NAME", node_class.__name__)
+    """The process of one node: spin_nodes((node_class,), args)."""
+    spin_nodes((node_class,), args)
+
+
+def spin_nodes(node_classes, args=None) -> None:
+    """Create the nodes (in this order), spin them in one executor until SIGINT or SIGTERM,
+    flush their publishers and shut down. A parameter refused at start-up (ParameterError, or
+    rclpy's own refusal while declaring), or a bad FXTSMC_DDS, ends the process with one line on
+    stderr naming the node, and exit code 2."""
+    names = [getattr(node_class, "NODE_NAME", node_class.__name__) for node_class in node_classes]
     stop = stop_on_signals()
     try:
         init_rclpy(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except TransportError as error:
-        print(f"{name}: {error}", file=sys.stderr)
+        print(f"{names[0]}: {error}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER) from None
-    node = None
+    nodes = []
     refused = None
     try:
-        node = node_class()
+        for node_class in node_classes:
+            nodes.append(node_class())
         executor = make_executor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (ParameterError, ParameterException) as error:
-        refused = error
+        refused = (names[len(nodes)], error)
     except ExternalShutdownException:
         pass
     finally:
-        if node is not None:
-            if rclpy.ok():
+        if rclpy.ok():
+            for node in nodes:
                 flush_publishers(node)
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
         ignore_signals()  # Python's exit would give them their default (death by signal) back
     if refused is not None:
-        print(f"{name}: parameter refused: {refused}", file=sys.stderr)
+        print(f"{refused[0]}: parameter refused: {refused[1]}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER)

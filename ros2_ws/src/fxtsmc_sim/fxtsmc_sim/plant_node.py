@@ -99,9 +99,9 @@ class PlantNode(Node):
         self._epoch = 0  # reset epoch: 0 at start-up, + 1 at every ~/reset
         self._tau_p_stale = False  # `perturbation` was set: the window published no longer holds
         # publishers
-        self._clock_pub = self.create_publisher(Clock, fx.TOPIC_CLOCK, fx.STREAM_QOS)
-        self._state_pub = self.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.STREAM_QOS)
-        self._perturbation_pub = self.create_publisher(Float64MultiArray, fx.TOPIC_PERTURBATION, fx.STREAM_QOS)
+        self._clock_pub = self.create_publisher(Clock, fx.TOPIC_CLOCK, fx.PUBLISHER_QOS)
+        self._state_pub = self.create_publisher(JointState, fx.TOPIC_JOINT_STATES, fx.PUBLISHER_QOS)
+        self._perturbation_pub = self.create_publisher(Float64MultiArray, fx.TOPIC_PERTURBATION, fx.PUBLISHER_QOS)
         self._epoch_pub = self.create_publisher(UInt32, fx.TOPIC_EPOCH, fx.EPOCH_QOS)
         self._epoch_pub.publish(UInt32(data=self._epoch))
         # subscriptions and services

@@ -74,7 +74,7 @@ class TrajectoryNode(Node):
         self._joints = scenario.robot.joint_names
         self._reference = scenario.reference
         # publishers
-        self._reference_pub = self.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.STREAM_QOS)
+        self._reference_pub = self.create_publisher(JointTrajectory, fx.TOPIC_REFERENCE, fx.PUBLISHER_QOS)
         # subscriptions
         self.create_subscription(Clock, fx.TOPIC_CLOCK, self._on_clock, fx.LOOP_QOS, raw=True)
         self._ticks = stamp_rule_following_the_plant(self)  # the last tick handled, the reset epoch

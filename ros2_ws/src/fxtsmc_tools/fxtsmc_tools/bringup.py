@@ -1,5 +1,6 @@
-"""`fxtsmc bringup`: the plant, trajectory and controller nodes as processes (a launch file's
-job), run to the horizon, every process stopped, the metrics of `fxtsmc simulate` printed.
+"""`fxtsmc bringup`: the plant, trajectory and controller nodes (a launch file's job), composed
+in one process (fxtsmc_tools.graph; `composed` False: a process each), run to the horizon,
+every process stopped, the metrics of `fxtsmc simulate` printed.
 
 The bring-up's own node listens to the controller's diagnostics (t, e, ė, τ for every state
 it answered) and accumulates the metrics from them in constant memory, with a progress line.
@@ -33,6 +34,7 @@ class BringupPlan:
     bag_dir: Path | None  # None: do not record
     law: str = "fxtsmc"  # the controller's `law` and `switching` parameters
     switching: str = "explicit"
+    composed: bool = True  # the three nodes in one process (fxtsmc_tools.graph), else a process each
 
     @property
     def expected_steps(self) -> int:
@@ -45,26 +47,60 @@ def default_bag_dir(scenario: str, root: Path = Path("bags")) -> Path:
     return root / f"{scenario}-{stamp}"
 
 
-def node_commands(plan: BringupPlan, params_file: Path) -> list[tuple[str, list[str]]]:
-    """(name, argv) of each node, in start order; the plant last, as it starts the clock."""
+def node_parameters(plan: BringupPlan) -> dict[str, dict]:
+    """{node name: {parameter: value}} that the plan sets on each node (the controller's gains
+    come from the robot's params file, these after it)."""
+    return {
+        "fxtsmc_trajectory": {"scenario": plan.scenario, "time_grid_hz": plan.physics_rate_hz,
+                              "control_rate_hz": plan.control_rate_hz, "horizon_s": plan.duration_s},
+        "fxtsmc_controller": {"law": plan.law, "switching": plan.switching,
+                              "control_period_s": 1.0 / plan.control_rate_hz},
+        "fxtsmc_plant": {"scenario": plan.scenario, "mode": plan.mode, "duration_s": plan.duration_s,
+                         "physics_rate_hz": plan.physics_rate_hz, "control_rate_hz": plan.control_rate_hz,
+                         "autostart": False},
+    }
+
+
+NODE_MODULES = {"trajectory": ("fxtsmc_trajectory", "fxtsmc_sim.trajectory_node"),
+                "controller": ("fxtsmc_controller", "fxtsmc_controller.controller_node"),
+                "plant": ("fxtsmc_plant", "fxtsmc_sim.plant_node")}  # process: (node, module), in start order
+GRAPH_PROCESS, GRAPH_MODULE = "graph", "fxtsmc_tools.graph"
+
+
+def process_names(plan: BringupPlan) -> list[str]:
+    """The node processes of the plan, in start order."""
+    return [GRAPH_PROCESS] if plan.composed else list(NODE_MODULES)
+
+
+def node_commands(plan: BringupPlan, params_file: Path, nodes_file: Path | None = None) -> list[tuple[str, list[str]]]:
+    """(name, argv) of each node process, in start order (the plant last, as it starts the
+    clock). Composed, one process reads the robot's params file and then `nodes_file`, where the
+    caller has written node_parameters(plan) with a section per node; else each node gets its
+    own as `-p`."""
     python = sys.executable
-    rates = [f"physics_rate_hz:={plan.physics_rate_hz}", f"control_rate_hz:={plan.control_rate_hz}"]
+    if plan.composed:
+        return [(GRAPH_PROCESS, [python, "-m", GRAPH_MODULE, "--ros-args", "--params-file", str(params_file),
+                                 "--params-file", str(nodes_file)])]
+    parameters = node_parameters(plan)
+    commands = []
+    for process, (node, module) in NODE_MODULES.items():
+        files = ["--params-file", str(params_file)] if node == "fxtsmc_controller" else []
+        overrides = [x for name, value in parameters[node].items() for x in ("-p", f"{name}:={_ros_value(value)}")]
+        commands.append((process, [python, "-m", module, "--ros-args", *files, *overrides]))
+    return commands
 
-    def ros_args(*params: str) -> list[str]:
-        return ["--ros-args", *[x for p in params for x in ("-p", p)]]
 
-    return [
-        ("trajectory", [python, "-m", "fxtsmc_sim.trajectory_node",
-                        *ros_args(f"scenario:={plan.scenario}", f"time_grid_hz:={plan.physics_rate_hz}",
-                                  f"control_rate_hz:={plan.control_rate_hz}", f"horizon_s:={plan.duration_s!r}")]),
-        ("controller", [python, "-m", "fxtsmc_controller.controller_node",
-                        "--ros-args", "--params-file", str(params_file),
-                        *ros_args(f"law:={plan.law}", f"switching:={plan.switching}",
-                                  f"control_period_s:={1.0 / plan.control_rate_hz!r}")[1:]]),
-        ("plant", [python, "-m", "fxtsmc_sim.plant_node",
-                   *ros_args(f"scenario:={plan.scenario}", f"mode:={plan.mode}", f"duration_s:={plan.duration_s}",
-                             *rates, "autostart:=false")]),
-    ]
+def _ros_value(value) -> str:
+    """A parameter value as `-p` reads it: repr of a float (every digit), lower-case booleans."""
+    return str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else str(value)
+
+
+def nodes_params_yaml(plan: BringupPlan) -> str:
+    """node_parameters(plan) as a params file, a section per node."""
+    import yaml
+
+    return yaml.safe_dump({node: {"ros__parameters": values} for node, values in node_parameters(plan).items()},
+                          sort_keys=False)
 
 
 RECORDED_TOPICS = (  # every topic of the graph
@@ -247,7 +283,9 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
     `startup_s` in the result is from `started_at` (CLOCK_BOOTTIME; `fxtsmc bringup` passes its
     process's start, process_started_at(); default: this call) to the first control step (the
     first diagnostics heard), `startup_phases` its parts; None and the phases so far when the
-    run failed before it."""
+    run failed before it. `wall_time_s` is from `started_at` to every process stopped,
+    `run_wall_time_s` from the start of the clock to the last answer, `steps_per_s` physics
+    steps per wall second of that run."""
     startup = StartupPhases(boot_clock_s() if started_at is None else started_at)
     import subprocess
 
@@ -267,7 +305,10 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         if plan.bag_dir is not None:
             group.start("recorder", gated(recorder_command(plan.bag_dir), RECORDER_PRELOAD), stdin=subprocess.PIPE,
                         stdout=recorder_log, stderr=recorder_log)
-        for name, argv in node_commands(plan, params_file_for(plan.scenario)):
+        nodes_file = tempfile.NamedTemporaryFile("w", prefix="fxtsmc-nodes-", suffix=".yaml")  # composed
+        nodes_file.write(nodes_params_yaml(plan))
+        nodes_file.flush()
+        for name, argv in node_commands(plan, params_file_for(plan.scenario), Path(nodes_file.name)):
             group.start(name, gated(argv), stdin=subprocess.PIPE)
         startup.end("processes started")
         import rclpy
@@ -311,7 +352,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         state["steps"] += 1
         state["t"] = float(blocks["t"][0])
 
-    node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.STREAM_QOS, raw=True)
+    node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.PACING_QOS, raw=True)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     executor = watcher_executor()
     executor.add_node(node)
@@ -373,6 +414,9 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
             if checked_at - state["last_at"] > STALL_TIMEOUT_S:
                 raise RuntimeError(f"no progress for {STALL_TIMEOUT_S:g} s at t = {state['t']:.4f} s")
         progress.show(state["t"], state["steps"], final=True)
+        if plan.mode == "lockstep" and state["steps"] != plan.expected_steps:  # never metrics with a gap
+            raise RuntimeError(f"the bring-up heard the controller answer {state['steps']} of the run's "
+                               f"{plan.expected_steps} states; the metrics would leave the others out")
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C: rclpy's SIGINT handler may
         exit_code, failure = INTERRUPTED_EXIT, "interrupted"  # shut the context down mid-spin
     except RuntimeError as error:
@@ -381,14 +425,16 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         else:  # Ctrl-C shut the context down under an rclpy call in flight (seen once: a pybind
             exit_code, failure = INTERRUPTED_EXIT, "interrupted"  # cast error): an interruption
     finally:
-        wall, running = time.monotonic() - started_at, time.monotonic() - running_since
+        running = time.monotonic() - running_since
         # The nodes stop first: each waits until the recorder has acknowledged what it published,
         # and the recorder takes what it holds before it closes the bag.
-        codes = group.stop([name for name, _ in node_commands(plan, Path())])
+        codes = group.stop(process_names(plan))
+        nodes_file.close()
         if plan.bag_dir is not None:
             codes.update(group.stop(["recorder"]))
         node.destroy_node()
         rclpy.try_shutdown()
+        wall = boot_clock_s() - startup.started_at  # start-up and clean-up included
     if plan.bag_dir is not None:
         if codes.get("recorder") != 0 and not failure:
             exit_code, failure = FAILED_NODE_EXIT, f"the recorder exited with {codes.get('recorder')}"
@@ -410,7 +456,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         **state["counters"], **state["names"], "wall_time_s": wall, "run_wall_time_s": running,
         "startup_s": startup.total_s if "first step" in startup.phases else None,
         "startup_phases": startup.phases,
-        "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / wall,
+        "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / max(running, 1e-9),
     }
     if failure:
         result["error"] = failure

@@ -3,7 +3,7 @@
     fxtsmc simulate --scenario paper68 [--control-rate HZ] [--physics-rate HZ] [--duration S] [--json]
     fxtsmc simulate --scenario paper68 --continuous [--solver rk45|rk4] [--max-step S] [--rtol R]
                     [--zero-crossing] [--json]
-    fxtsmc bringup --scenario paper68 [--mode lockstep|free] [--duration S] [--json]
+    fxtsmc bringup --scenario paper68 [--mode lockstep|free] [--separate] [--duration S] [--json]
     fxtsmc report BAG [--json] [--plots DIR] [--scenario NAME]
     fxtsmc simulate --scenario paper68 [--law NAME] [--switching explicit|boundary_layer|implicit]
     fxtsmc bringup --scenario paper68 [--law NAME] [--switching VARIANT]
@@ -308,7 +308,7 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     _controller(args, scenario, parser)  # a law the robot cannot run is refused here, not in the node
     plan = BringupPlan(scenario=scenario.name, mode=args.mode, duration_s=duration,
                        control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate, bag_dir=bag_dir,
-                       law=args.law, switching=args.switching)
+                       law=args.law, switching=args.switching, composed=not args.separate)
     if args.domain is not None:
         try:
             _join_domain(args.domain)
@@ -340,8 +340,8 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     title = (f"fxtsmc bringup: {scenario.name} ({scenario.description}), {args.mode}, control "
              f"{args.control_rate:g} Hz, physics {args.physics_rate:g} Hz, {duration:g} s, through the ROS graph")
     print(metrics_table(result, title=title, paper_columns=scenario.name == "paper68"))
-    print(f"wall time {result['wall_time_s']:.2f} s (start-up {result['startup_s']:.2f} s), "
-          f"{result['steps_per_s']:.0f} physics steps/s")
+    print(f"wall time {result['wall_time_s']:.2f} s in all (start-up {result['startup_s']:.2f} s; the run "
+          f"{result['run_wall_time_s']:.2f} s, {result['steps_per_s']:.0f} physics steps/s)")
     if bag_dir is not None:
         print(f"recorded: {bag_dir}  (fxtsmc report {bag_dir}; ros2 bag info {bag_dir})")
     if "figures" in result:
@@ -509,7 +509,7 @@ def build_parser() -> argparse.ArgumentParser:
                                "on sign(s)")
     simulate.set_defaults(handler=_simulate, parser=simulate)
     bringup = commands.add_parser(
-        "bringup", help="run a scenario through the ROS graph (plant, trajectory, controller processes)",
+        "bringup", help="run a scenario through the ROS graph (plant, trajectory and controller nodes)",
     )
     _add_run_arguments(bringup, SCENARIOS)
     bringup.add_argument("--mode", choices=("lockstep", "free"), default="lockstep",
@@ -517,6 +517,9 @@ def build_parser() -> argparse.ArgumentParser:
     bringup.add_argument("--domain", type=domain_argument, metavar="ID|auto",
                          help="the ROS_DOMAIN_ID to run in (default: the environment's); auto: one no "
                               "participant on this host uses, printed so that ros2 commands can join it")
+    bringup.add_argument("--separate", action="store_true",
+                         help="each node in a process of its own (default: the three composed in one "
+                              "process, fxtsmc_tools.graph; either way three nodes, the same topics)")
     bringup.add_argument("--no-record", action="store_true", help="do not record a bag")
     bringup.add_argument("--output", "-o", type=Path, metavar="DIR",
                          help="bag folder (default bags/<scenario>-<UTC timestamp>)")

@@ -157,6 +157,8 @@ class RecorderNode(Node):
             type_description_hash=next((h for h in hashes if h), "") or layout.installed_type_hash(type_name),
             definition=definition))
         request = {**layout.subscription_qos_for_offers(offers), "depth": RECORDER_DEPTH}
+        if request["reliability"] == "reliable":  # keep-all: a keep-all writer waits for us rather than
+            request["history"] = "keep_all"     # losing what we lag on (fxtsmc_msgs_py.interface)
         self._recorded[topic] = self.create_subscription(
             msg_class, topic, functools.partial(self._on_message, topic), ros.qos_profile(request),
             raw=True)
