@@ -194,7 +194,7 @@ def test_nodes_spun_by_rclpys_single_threaded_executor_give_the_same_numbers(ros
     run = _fxtsmc(dict(ros_env, FXTSMC_EXECUTOR="single"), "bringup", "--no-record")
     assert run.returncode == 0, run.stderr[-3000:]
     live = json.loads(run.stdout)
-    assert live["steps"] == 4800 and live["exit_codes"] == {"plant": 0, "controller": 0, "trajectory": 0}
+    assert live["steps"] == 4800 and live["exit_codes"] == {"graph": 0}  # the nodes composed, one executor
     in_process = json.loads(_fxtsmc(ros_env, "simulate").stdout)
     for key in METRIC_KEYS:
         assert live[key] == in_process[key], key

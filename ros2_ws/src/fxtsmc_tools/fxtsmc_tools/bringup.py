@@ -57,7 +57,9 @@ def node_parameters(plan: BringupPlan) -> dict[str, dict]:
                               "control_period_s": 1.0 / plan.control_rate_hz},
         "fxtsmc_plant": {"scenario": plan.scenario, "mode": plan.mode, "duration_s": plan.duration_s,
                          "physics_rate_hz": plan.physics_rate_hz, "control_rate_hz": plan.control_rate_hz,
-                         "autostart": False},
+                         "autostart": False,
+                         # recorded: state 0 waits until the plant's own writer has matched the recorder too
+                         "min_subscribers": 1 if plan.bag_dir is None else 2},
     }
 
 
