@@ -2,29 +2,48 @@
 
 Every figure is the median of interleaved rounds (drift in machine load hits all alike); the
 machine is shared, so compare ratios, not absolute rates, and across commits only bench.json
-files from similar loads.
+files from similar loads. Every run of the graph is the user's own command, `fxtsmc bringup
+... --json` as a subprocess (benchmarks/bringup_command.py), and each graph figure is printed
+twice: over the steady window (`run_wall_time_s`: the plant's start call to the controller's
+last answer) and over the command as a whole (process start to exit, start-up and shut-down
+included), the latter being what a user waits for.
 
 (a) The in-process closed loop (paper68, 3-DOF, control 1 kHz) against bare PyBullet stepping
     of the same robot at the same physics rate (1 kHz and 10 kHz), all in simulated seconds per
     wall second. Limits: (1) `stepSimulation` alone; (2) the physics I/O the loop's semantics
     need at every physics step (set the torques τ + τ_p − Dq̇, step, read the joint states for
-    the next step's q̇), with no law, reference or τ_p computed.
+    the next step's q̇), with no law, reference or τ_p computed. Ratios without a target (the
+    old ≥ 0.5 × bare stepSimulation is retired: the loop's own I/O caps it at 0.43-0.47).
 (b) One law evaluation (`control_torque`, n = 3) against a numpy floor for the same n: the
     numpy calls a bit-exact evaluation of (4)-(9) cannot avoid, on preallocated (n,) arrays:
     tanh, log, exp for e and again for s, and the dot products e·e, ė·ė, s·s (9 calls).
-(c) The lockstep ROS graph (plant, trajectory, controller processes; per control step one
-    state to the controller, one command back, and off that path a clock tick to the
-    trajectory node and the controller, the next step's reference, τ_p and diagnostics)
-    against a bare DDS ping-pong between two processes with the same executor and, as the
-    nodes, serialized messages (one round trip per exchange); also per DDS delivery (one
-    message reaching one subscriber: the graph makes several per step, the ping-pong two per
-    round trip), and 10 s of paper68 unrecorded.
+(e) The cost per step against n, n = 3 (paper68) and n = 7 (iiwa7), control = physics = 1 kHz:
+    in-process (benchmarks/bench_ndof.py), printed after (b); through the graph (the unrecorded
+    runs of (c), steady window), printed after (c).
+(c) The lockstep ROS graph (plant, trajectory, controller processes), 10 s of paper68, control
+    1 kHz, in interleaved rounds with a bare DDS ping-pong (benchmarks/dds_pingpong.py: two
+    processes, the nodes' executor, serialized Float64MultiArray, one round trip per exchange).
+    Physics 1 kHz: graph steps/s against ping-pong round trips/s, target ≥ 0.7; per DDS delivery
+    too (deliveries per step counted from a recorded run's bag and the unrecorded run's
+    subscribers). Physics 10 kHz (the demo's rates): graph step time against the ping-pong
+    round trip + (a)'s in-process control step at physics 10 kHz + 100 µs, target step ≤ sum.
+(f) Start-up of the demo's command (1 kHz / 10 kHz), recorded and not: process start to the
+    first control step, bring-up's `startup_s` (a labelled fallback while its --json has none),
+    target ≤ 1.5 s.
+(g) The demo's own run: 10 s of paper68 recorded at 1 kHz / 10 kHz, start-up included (the
+    command's wall time and bring-up's printed wall_time_s), target < 10 s; `make demo` in all
+    (build done, bags and figures it writes removed afterwards), target < 20 s.
+(h) The gap between the bench's steady 1 kHz / 1 kHz unrecorded figure and what the demo's
+    progress line shows (1 kHz / 10 kHz, recorded, steps over the time since bring-up began):
+    the four runs side by side and the factor each difference accounts for.
 (d) The recorder on the lockstep graph: messages/s recorded against the graph's message rate
-    (its 6 topics × steps / wall time), with the drop count and the wall time of 10 s of paper68
-    at 1 kHz; then minutes of that traffic (benchmarks/traffic.py, sped up) with the recorder's
+    (its 6 topics × steps / wall time), with the drop count, on the recorded 1 kHz / 1 kHz run of
+    (c); then minutes of that traffic (benchmarks/traffic.py, sped up) with the recorder's
     memory as the bag grows and the report's peak memory on that bag against a small one.
-Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
-with the built packages on the path (`source env.sh`).
+Printed in the order a, b, e, c, e, f, g, h, d. Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
+with the built packages on the path (`source env.sh`). Fewer rounds for a quick look:
+FXTSMC_BENCH_ROUNDS (a, b, e; 5), FXTSMC_BENCH_GRAPH_ROUNDS (c, e, f, g, h; 3),
+FXTSMC_BENCH_DEMO_RUNS (`make demo`; 1), FXTSMC_BENCH_RECORDING_MINUTES (d; 10).
 """
 
 from __future__ import annotations
@@ -52,10 +71,9 @@ from fxtsmc_sim.scenarios import get_scenario
 BENCHMARKS = Path(__file__).resolve().parent  # this folder: the other harnesses run as scripts
 
 CONTROL_RATE_HZ = 1000.0
-RATE_HZ = CONTROL_RATE_HZ  # the graph sections run control = physics = 1 kHz
 PHYSICS_RATES_HZ = (1000.0, 10000.0)
 SIM_S_PER_ROUND = 1.0
-ROUNDS = 5
+ROUNDS = int(os.environ.get("FXTSMC_BENCH_ROUNDS", "5"))
 LAW_CALLS = 5000
 
 
@@ -107,8 +125,25 @@ def _numpy_floor_us(rng: np.random.Generator) -> float:
     return 1e6 * (time.perf_counter() - start) / LAW_CALLS
 
 
-GRAPH_DURATION_S = 3.0  # lockstep at RATE_HZ: 3000 exchanges
 PINGPONG_COUNT = 3000
+GRAPH_S = 10.0  # sim seconds of every graph run: the demo's 10 s (the CLI's runs cover 9.6 s at least)
+GRAPH_ROUNDS = int(os.environ.get("FXTSMC_BENCH_GRAPH_ROUNDS", "3"))
+DEMO_RUNS = int(os.environ.get("FXTSMC_BENCH_DEMO_RUNS", "1"))
+# The graph runs of one round, control 1 kHz in all: name -> (scenario, physics rate Hz, recorded).
+GRAPH_RUNS = {
+    "1k/1k": ("paper68", 1000.0, False),
+    "1k/10k": ("paper68", 10000.0, False),
+    "1k/1k rec": ("paper68", 1000.0, True),
+    "1k/10k rec": ("paper68", 10000.0, True),  # what `make demo` runs
+    "iiwa7 1k/1k": ("iiwa7", 1000.0, False),
+}
+DEMO_RUN = "1k/10k rec"
+PINGPONG_RATIO_TARGET = 0.7  # graph steps/s over ping-pong round trips/s at physics 1 kHz
+STEP_SLACK_US = 100.0  # at physics 10 kHz: graph step ≤ round trip + in-process step + this
+STARTUP_TARGET_S = 1.5
+DEMO_WALL_TARGET_S = 10.0
+MAKE_DEMO_TARGET_S = 20.0
+REPOSITORY = BENCHMARKS.parent
 
 
 def _nodes_executor() -> str:
@@ -132,23 +167,77 @@ def _pingpong_round_trips_per_s(env: dict) -> float:
     return json.loads(ping.stdout)["round_trips_per_s"]
 
 
-def _lockstep_graph(duration_s: float = GRAPH_DURATION_S) -> dict:
-    """An unrecorded lockstep run: steps/s and DDS deliveries per step."""
-    from fxtsmc_tools.bringup import RECORDED_TOPICS, BringupPlan, run_bringup
+def _graph_run(name: str, env: dict, bag_dir: Path | None) -> dict:
+    """One `fxtsmc bringup ... --json` run of GRAPH_RUNS[name]: its result dict, with the
+    figures the bench compares under "figures"."""
+    from bringup_command import bringup_argv, run_bringup_command
 
-    plan = BringupPlan(scenario="paper68", mode="lockstep", duration_s=duration_s,
-                       control_rate_hz=RATE_HZ, physics_rate_hz=RATE_HZ, bag_dir=None)
-    code, result = run_bringup(plan)
-    if code != 0:
-        raise RuntimeError(f"bring-up failed: {result.get('error')}")
-    # Every topic but /parameter_events carries one message per step to each subscriber.
-    per_step = [t for t in RECORDED_TOPICS if t != "/parameter_events"]
-    # Rate from the plant's start to the last answered state (start-up and discovery excluded).
-    return {"steps_per_s": result["steps"] / result["run_wall_time_s"], "run_wall_time_s": result["run_wall_time_s"],
-            "deliveries_per_step": sum(result["subscribers"][t] for t in per_step)}
+    scenario, physics_rate_hz, _ = GRAPH_RUNS[name]
+    run = run_bringup_command(bringup_argv(scenario, CONTROL_RATE_HZ, physics_rate_hz, GRAPH_S, bag_dir), env)
+    steps, command = run["steps"], run["command"]
+    run["figures"] = {
+        "steady_steps_per_s": steps / run["run_wall_time_s"],  # the plant's start call to the last answer
+        "progress_steps_per_s": steps / run["wall_time_s"],  # bring-up's progress line: since its start
+        "command_steps_per_s": steps / command["wall_s"],  # process start to exit
+        "run_wall_time_s": run["run_wall_time_s"], "wall_time_s": run["wall_time_s"],
+        "command_wall_s": command["wall_s"], "startup_s": command["startup_s"],
+        "shutdown_s": command["shutdown_s"],
+    }
+    return run
 
 
-RECORDED_GRAPH_S = 10.0  # sim seconds of the real graph, recorded (the report needs 9.6 s)
+def _graph_rounds(env: dict, workdir: Path) -> dict:
+    """GRAPH_ROUNDS interleaved rounds of the ping-pong and every GRAPH_RUNS run (the order of
+    the runs rotated each round); {name: {"median", "rounds", "last_run"}}: the medians of each
+    figure, every round's figures, and the last run's result dict (its bag kept, if recorded)."""
+    pingpong, samples, last = [], {name: [] for name in GRAPH_RUNS}, {}
+    names = list(GRAPH_RUNS)
+    for k in range(GRAPH_ROUNDS):
+        pingpong.append(_pingpong_round_trips_per_s(env))
+        for name in names[k % len(names):] + names[:k % len(names)]:
+            recorded = GRAPH_RUNS[name][2]
+            bag_dir = workdir / f"{name.replace('/', '_').replace(' ', '_')}-{k}" if recorded else None
+            last[name] = _graph_run(name, env, bag_dir)
+            samples[name].append(last[name]["figures"])
+            print(f"    round {k + 1}/{GRAPH_ROUNDS} {name:12s} steady {last[name]['figures']['steady_steps_per_s']:5.0f}"
+                  f" steps/s, command {last[name]['figures']['command_wall_s']:5.1f} s", flush=True)
+    sources = {run["command"]["startup_source"] for run in last.values()}
+
+    def median(rows: list[dict], key: str) -> float | None:
+        values = [row[key] for row in rows if row[key] is not None]
+        return statistics.median(values) if values else None
+
+    runs = {name: {"median": {key: median(rows, key) for key in rows[0]}, "rounds": rows, "last_run": last[name]}
+            for name, rows in samples.items()}
+    return {"pingpong_round_trips_per_s": statistics.median(pingpong), "pingpong_rounds": pingpong,
+            "executor": _nodes_executor(), "runs": runs,
+            "startup_source": "bring-up" if sources == {"bring-up"} else "fallback"}
+
+
+def _deliveries_per_step(unrecorded: dict, recorded: dict) -> float:
+    """DDS deliveries (a message reaching one subscriber) per step of the unrecorded graph: the
+    messages per topic in the recorded run's bag times the unrecorded run's subscribers."""
+    from fxtsmc_tools.bag.storage import open_bag
+
+    counts = open_bag(recorded["bag"]).counts
+    return sum(counts.get(topic, 0) * subscribers for topic, subscribers in unrecorded["subscribers"].items()
+               ) / recorded["steps"]
+
+
+def _make_demo(env: dict) -> dict:
+    """`make demo` as a subprocess, timed; the bag folders it writes are removed again."""
+    bags = REPOSITORY / "bags"
+    before = set(bags.iterdir()) if bags.is_dir() else set()
+    started = time.perf_counter()
+    demo = subprocess.run(["make", "demo"], cwd=REPOSITORY, env=env, capture_output=True, text=True, timeout=600)
+    wall_s = time.perf_counter() - started
+    for made in (set(bags.iterdir()) if bags.is_dir() else set()) - before:
+        shutil.rmtree(made, ignore_errors=True)
+    if demo.returncode != 0:
+        raise RuntimeError(f"make demo exited with {demo.returncode}: {demo.stderr.strip()[-500:]}")
+    return {"wall_s": wall_s}
+
+
 RECORDING_MINUTES = float(os.environ.get("FXTSMC_BENCH_RECORDING_MINUTES", "10"))  # of graph traffic
 TRAFFIC_SPEEDUP = 3.0  # published this much faster than the graph runs (the bag is the same)
 
@@ -170,33 +259,28 @@ def _run_measuring_peak_rss(argv: list[str], env: dict) -> tuple[float, str]:
     return usage.ru_maxrss / 1024, output.decode()
 
 
-def _recorder_section(env: dict, workdir: Path) -> dict:
+def _recorder_section(env: dict, run: dict) -> dict:
+    """(d) on `run`, a recorded lockstep run's result dict (its bag kept)."""
     from fxtsmc_tools.bag.storage import open_bag
-    from fxtsmc_tools.bringup import BringupPlan, run_bringup
     from fxtsmc_tools.processes import ProcessGroup
     from traffic import TOPICS
 
     # (a) The real graph, recorded at its full rate.
-    graph_bag = workdir / "graph"
-    plan = BringupPlan(scenario="paper68", mode="lockstep", duration_s=RECORDED_GRAPH_S,
-                       control_rate_hz=RATE_HZ, physics_rate_hz=RATE_HZ, bag_dir=graph_bag)
-    code, run = run_bringup(plan)
-    if code != 0:
-        raise RuntimeError(f"recorded bring-up failed: {run.get('error')}")
+    graph_bag = Path(run["bag"])
     bag = open_bag(str(graph_bag))
     expected = {topic: run["steps"] + 1 for topic in TOPICS}  # states 0..N and an answer to each
     counts = bag.counts
     graph = {  # published: states 0..N and an answer to each, on every topic; recorded: in the bag
         "messages_per_s": sum(expected.values()) / run["run_wall_time_s"],
         "recorded_messages_per_s": sum(counts.get(t, 0) for t in TOPICS) / run["run_wall_time_s"],
-        "run_wall_time_s": run["run_wall_time_s"],
+        "run_wall_time_s": run["run_wall_time_s"], "command_wall_s": run["command"]["wall_s"],
         "mb_per_s": bag.size_bytes / 1e6 / run["run_wall_time_s"],
         "dropped": sum(max(expected[t] - counts.get(t, 0), 0) for t in TOPICS),
         "steps_per_s": run["steps"] / run["run_wall_time_s"],
     }
     # (b) Ten minutes of that traffic; the recorder's memory sampled as the bag grows.
     steps = int(RECORDING_MINUTES * 60 * graph["steps_per_s"])
-    big_bag = workdir / "ten_minutes"
+    big_bag = graph_bag.parent / "ten_minutes"
     samples = []
     with ProcessGroup(env) as group:
         recorder = group.start("recorder", [sys.executable, "-m", "fxtsmc_tools.bag", "record", "-s", "mcap",
@@ -268,6 +352,123 @@ def _law_section() -> dict:
     return {"n": 3, "law_us": law_us, "numpy_floor_us": floor_us, "ratio_floor_over_law": floor_us / law_us}
 
 
+def _target(met: bool, by: str) -> str:
+    return "met" if met else f"**not met**, {by}"
+
+
+def _print_graph(result: dict) -> None:
+    """(c), (e) through the graph, (f), (g), (h) from result["graph"] and result["in_process"]."""
+    graph = result["graph"]
+    runs = {name: run["median"] for name, run in graph["runs"].items()}
+    rt_per_s = graph["pingpong_round_trips_per_s"]
+    c = graph["physics_1k"]
+    print(f"(c) lockstep ROS graph, `fxtsmc bringup --json` (3 node processes, executor {graph['executor']}), "
+          f"{GRAPH_S:g} s of paper68, control {CONTROL_RATE_HZ:g} Hz, median of {GRAPH_ROUNDS} interleaved "
+          "rounds; steady = run_wall_time_s (start call to last answer), command = process start to exit")
+    print(f"  physics 1 kHz, not recorded: steady {c['steps_per_s']:6.0f} steps/s; the command as a whole "
+          f"{runs['1k/1k']['command_steps_per_s']:.0f} steps/s ({runs['1k/1k']['command_wall_s']:.1f} s)")
+    print(f"    limit, bare DDS ping-pong (2 processes, same executor, serialized Float64MultiArray, "
+          f"{PINGPONG_COUNT} round trips) {rt_per_s:.0f} round trips/s   ratio {c['ratio_vs_pingpong']:.3f} "
+          f"(target ≥ {PINGPONG_RATIO_TARGET}: "
+          f"{_target(c['ratio_vs_pingpong'] >= PINGPONG_RATIO_TARGET, f'{PINGPONG_RATIO_TARGET / c["ratio_vs_pingpong"]:.2f}x short')})")
+    print(f"    per DDS delivery (a message reaching one subscriber): the graph makes {c['deliveries_per_step']:.1f} "
+          f"per step, {c['deliveries_per_s']:.0f}/s; the ping-pong 2 per round trip, {2 * rt_per_s:.0f}/s   "
+          f"ratio {c['deliveries_ratio_vs_pingpong']:.3f}")
+    t = graph["physics_10k"]
+    print(f"  physics 10 kHz, not recorded: steady {runs['1k/10k']['steady_steps_per_s']:6.0f} steps/s; the command "
+          f"as a whole {runs['1k/10k']['command_steps_per_s']:.0f} steps/s ({runs['1k/10k']['command_wall_s']:.1f} s)")
+    print(f"    graph step {t['step_us']:.0f} µs against ping-pong round trip {t['round_trip_us']:.0f} µs + in-process "
+          f"step (a) {t['in_process_step_us']:.0f} µs + {STEP_SLACK_US:g} µs = {t['limit_us']:.0f} µs   margin "
+          f"{t['margin_us']:+.0f} µs (target step ≤ sum: "
+          f"{_target(t['margin_us'] >= 0, f'{-t['margin_us']:.0f} µs over')})")
+    e = graph["ndof"]
+    print("(e) through the graph (control = physics = 1 kHz, not recorded, steady window): "
+          + ", ".join(f"n = {n} ({row['scenario']}) {row['steps_per_s']:.0f} steps/s, {row['us_per_step']:.0f} µs/step"
+                      for n, row in e.items() if n != "3_to_7"))
+    print(f"  n = 3 -> 7: graph µs per step x{e['3_to_7']['us_per_step_ratio']:.2f} "
+          f"(+{e['3_to_7']['us_per_step_added']:.0f} µs); in-process closed loop (e) above")
+    f = graph["startup"]
+    print(f"(f) start-up, `fxtsmc bringup --scenario paper68 --control-rate 1000 --physics-rate 10000 --duration 10 "
+          f"--json [--no-record]`, median of {GRAPH_ROUNDS}")
+    if f["source"] != "bring-up":
+        print("  FALLBACK (bring-up's --json has no startup_s yet): process start to the plant's start call, "
+              "= when the bench reads bring-up's final progress line − run_wall_time_s")
+    for label, key in (("not recorded", "1k/10k"), ("recorded", DEMO_RUN)):
+        startup = runs[key]["startup_s"]
+        print(f"  {label:12s}: start-up {startup:5.2f} s (target ≤ {STARTUP_TARGET_S:g} s: "
+              f"{_target(startup <= STARTUP_TARGET_S, f'{startup - STARTUP_TARGET_S:.2f} s over')}); "
+              f"shut-down after the last step {runs[key]['shutdown_s']:.2f} s")
+    g, demo = graph["demo"], runs[DEMO_RUN]
+    print(f"(g) the demo's own run: {GRAPH_S:g} s of paper68 recorded, control 1 kHz, physics 10 kHz, median of "
+          f"{GRAPH_ROUNDS}")
+    print(f"  the command, process start to exit: {demo['command_wall_s']:5.2f} s (target < {DEMO_WALL_TARGET_S:g} s: "
+          f"{_target(demo['command_wall_s'] < DEMO_WALL_TARGET_S, f'{demo['command_wall_s'] - DEMO_WALL_TARGET_S:.2f} s over')})")
+    print(f"  bring-up's printed wall time (wall_time_s): {demo['wall_time_s']:5.2f} s (target < {DEMO_WALL_TARGET_S:g} s: "
+          f"{_target(demo['wall_time_s'] < DEMO_WALL_TARGET_S, f'{demo['wall_time_s'] - DEMO_WALL_TARGET_S:.2f} s over')})"
+          f"; steady window {demo['run_wall_time_s']:.2f} s")
+    made = g["make_demo_s"]
+    print(f"  `make demo` in all (build done, with --plots): {statistics.median(made):5.2f} s, "
+          f"{'median of ' if len(made) > 1 else ''}{len(made)} run{'s' if len(made) > 1 else ''} "
+          f"(target < {MAKE_DEMO_TARGET_S:g} s: "
+          f"{_target(statistics.median(made) < MAKE_DEMO_TARGET_S, f'{statistics.median(made) - MAKE_DEMO_TARGET_S:.2f} s over')})")
+    h = graph["gap"]
+    print("(h) the gap: the bench's steady 1 kHz / 1 kHz unrecorded figure against what the demo's progress line "
+          "shows (steps / time since bring-up began), medians of the runs above")
+    print(f"  {'control/physics':16s} {'steady':>8s} {'progress':>9s} {'command':>8s} {'start-up':>9s}   µs per step "
+          "(steady)")
+    for name in ("1k/1k", "1k/10k", "1k/1k rec", "1k/10k rec"):
+        r = runs[name]
+        print(f"  {name:16s} {r['steady_steps_per_s']:8.0f} {r['progress_steps_per_s']:9.0f} "
+              f"{r['command_steps_per_s']:8.0f} {r['startup_s']:8.2f}s   {1e6 / r['steady_steps_per_s']:8.0f}")
+    print(f"  {h['from']:.0f} -> {h['to']:.0f} steps/s (x{h['to'] / h['from']:.2f}) = "
+          + " x ".join(f"{factor:.2f} {what}" for what, factor in h["factors"].items()))
+    print("  per step: " + ", ".join(f"{what} {us:+.0f} µs" for what, us in h["added_us"].items()))
+
+
+def _graph_section(env: dict, workdir: Path, in_process: dict) -> dict:
+    rounds = _graph_rounds(env, workdir)
+    runs = {name: run["median"] for name, run in rounds["runs"].items()}
+    last = {name: run["last_run"] for name, run in rounds["runs"].items()}
+    rt_per_s = rounds["pingpong_round_trips_per_s"]
+    steady = {name: run["steady_steps_per_s"] for name, run in runs.items()}
+    deliveries = _deliveries_per_step(last["1k/1k"], last["1k/1k rec"])
+    rounds["physics_1k"] = {
+        "steps_per_s": steady["1k/1k"], "ratio_vs_pingpong": steady["1k/1k"] / rt_per_s,
+        "target_ratio": PINGPONG_RATIO_TARGET,
+        "deliveries_per_step": deliveries, "deliveries_per_s": steady["1k/1k"] * deliveries,
+        "deliveries_ratio_vs_pingpong": steady["1k/1k"] * deliveries / (2 * rt_per_s)}
+    step_us, round_trip_us = 1e6 / steady["1k/10k"], 1e6 / rt_per_s
+    in_process_us = in_process["physics_10000_hz"]["closed_loop_us_per_control_step"]
+    limit_us = round_trip_us + in_process_us + STEP_SLACK_US
+    rounds["physics_10k"] = {"step_us": step_us, "round_trip_us": round_trip_us,
+                             "in_process_step_us": in_process_us, "slack_us": STEP_SLACK_US,
+                             "limit_us": limit_us, "margin_us": limit_us - step_us}
+    ndof = {"3": {"scenario": "paper68", "steps_per_s": steady["1k/1k"], "us_per_step": 1e6 / steady["1k/1k"]},
+            "7": {"scenario": "iiwa7", "steps_per_s": steady["iiwa7 1k/1k"],
+                  "us_per_step": 1e6 / steady["iiwa7 1k/1k"]}}
+    ndof["3_to_7"] = {"us_per_step_ratio": ndof["7"]["us_per_step"] / ndof["3"]["us_per_step"],
+                      "us_per_step_added": ndof["7"]["us_per_step"] - ndof["3"]["us_per_step"]}
+    rounds["ndof"] = ndof
+    rounds["startup"] = {"source": rounds.pop("startup_source"), "target_s": STARTUP_TARGET_S,
+                         "not_recorded_s": runs["1k/10k"]["startup_s"], "recorded_s": runs[DEMO_RUN]["startup_s"]}
+    rounds["demo"] = {"command_wall_s": runs[DEMO_RUN]["command_wall_s"],
+                      "wall_time_s": runs[DEMO_RUN]["wall_time_s"], "target_s": DEMO_WALL_TARGET_S,
+                      "make_demo_s": [_make_demo(env)["wall_s"] for _ in range(DEMO_RUNS)],
+                      "make_demo_target_s": MAKE_DEMO_TARGET_S}
+    # The gap as a chain: each factor changes one thing; their product is the whole ratio.
+    to = runs[DEMO_RUN]["progress_steps_per_s"]
+    rounds["gap"] = {
+        "from": steady["1k/1k"], "to": to,
+        "factors": {"physics 10 kHz": steady["1k/10k"] / steady["1k/1k"],
+                    "recording": steady["1k/10k rec"] / steady["1k/10k"],
+                    "start-up in the progress line": to / steady["1k/10k rec"]},
+        "added_us": {"physics 10 kHz": 1e6 / steady["1k/10k"] - 1e6 / steady["1k/1k"],
+                     "recording (at 10 kHz)": 1e6 / steady["1k/10k rec"] - 1e6 / steady["1k/10k"],
+                     "recording (at 1 kHz)": 1e6 / steady["1k/1k rec"] - 1e6 / steady["1k/1k"],
+                     "start-up spread over the run": 1e6 / to - 1e6 / steady["1k/10k rec"]}}
+    return rounds
+
+
 def main() -> int:
     result = {
         "machine": {"python": sys.version.split()[0], "platform": platform.platform(),
@@ -275,7 +476,9 @@ def main() -> int:
                     "load_average_at_start": os.getloadavg()},
         "setup": {"scenario": "paper68", "control_rate_hz": CONTROL_RATE_HZ,
                   "physics_rates_hz": PHYSICS_RATES_HZ,
-                  "sim_s_per_round": SIM_S_PER_ROUND, "rounds": ROUNDS},
+                  "sim_s_per_round": SIM_S_PER_ROUND, "rounds": ROUNDS, "graph_rounds": GRAPH_ROUNDS,
+                  "graph_s": GRAPH_S, "graph_runs": GRAPH_RUNS, "make_demo_runs": DEMO_RUNS,
+                  "recording_minutes": RECORDING_MINUTES},
     }
     loop = result["in_process"] = _in_process_section()
     print(f"(a) in-process closed loop, paper68 (3-DOF), control {CONTROL_RATE_HZ:g} Hz; "
@@ -301,7 +504,7 @@ def main() -> int:
 
     from bench_ndof import SCENARIO_OF_N, measure_ndof_scaling
 
-    ndof = measure_ndof_scaling()
+    ndof = measure_ndof_scaling(rounds=ROUNDS)
     result["ndof"] = {str(n): row for n, row in ndof.items()}
     print("(e) in-process cost against n (control = physics = 1 kHz): closed loop, bare torque + step + "
           "read of the same robot, and the time outside PyBullet")
@@ -316,47 +519,24 @@ def main() -> int:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
     os.environ.update(env)
-    pingpong, runs = [], []
-    for _ in range(2):  # interleaved
-        pingpong.append(_pingpong_round_trips_per_s(env))
-        runs.append(_lockstep_graph())
-    pingpong = statistics.median(pingpong)
-    graph = statistics.median([run["steps_per_s"] for run in runs])
-    deliveries = runs[-1]["deliveries_per_step"]
-    result["graph"] = {"lockstep_steps_per_s": graph, "sim_s_per_wall_s": graph / RATE_HZ,
-                       "dds_pingpong_round_trips_per_s": pingpong, "ratio_vs_pingpong": graph / pingpong,
-                       "deliveries_per_step": deliveries,
-                       "deliveries_per_s": graph * deliveries, "pingpong_deliveries_per_s": 2 * pingpong,
-                       "deliveries_ratio_vs_pingpong": graph * deliveries / (2 * pingpong),
-                       "executor": _nodes_executor()}
-    print(f"(c) lockstep ROS graph (3 processes, paper68, {RATE_HZ:g} Hz, {GRAPH_DURATION_S:g} s after "
-          f"start-up, executor {_nodes_executor()}), median of 2 interleaved rounds")
-    print(f"  lockstep graph                      {graph:10.0f} steps/s  "
-          f"({graph / RATE_HZ:.2f} sim s per wall s)")
-    print(f"  limit, bare DDS ping-pong (2 processes, same executor, serialized, {PINGPONG_COUNT} round trips) "
-          f"{pingpong:.0f} round trips/s   ratio {graph / pingpong:.3f}")
-    print(f"  per DDS delivery (a message reaching one subscriber): the graph makes {deliveries} per step, "
-          f"{graph * deliveries:.0f}/s; the ping-pong 2 per round trip, {2 * pingpong:.0f}/s   "
-          f"ratio {graph * deliveries / (2 * pingpong):.3f}")
-    unrecorded = result["graph"]["ten_s_unrecorded"] = _lockstep_graph(RECORDED_GRAPH_S)
-    print(f"  {RECORDED_GRAPH_S:g} s of paper68 at {RATE_HZ:g} Hz through the graph, not recorded: "
-          f"{unrecorded['run_wall_time_s']:.1f} s wall (target < {RECORDED_GRAPH_S:g} s)")
     workdir = Path(tempfile.mkdtemp(prefix="fxtsmc-bench-"))
     try:
-        recorder = _recorder_section(env, workdir)
+        print(f"graph runs: {GRAPH_ROUNDS} rounds of the ping-pong and {', '.join(GRAPH_RUNS)}", flush=True)
+        result["graph"] = _graph_section(env, workdir, loop)
+        _print_graph(result)
+        recorder = result["recorder"] = _recorder_section(env, result["graph"]["runs"]["1k/1k rec"]["last_run"])
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
-    result["recorder"] = recorder
     graph, big, small = recorder["graph"], recorder["ten_minutes"], recorder["small_bag"]
-    print(f"(d) recorder on the lockstep graph ({RECORDED_GRAPH_S:g} s of paper68 at {RATE_HZ:g} Hz, "
-          "6 topics)")
+    print(f"(d) recorder on the lockstep graph (the last recorded run of (c): {GRAPH_S:g} s of paper68, control "
+          f"{CONTROL_RATE_HZ:g} Hz, physics 1 kHz, 6 topics)")
     print(f"  recorded {graph['recorded_messages_per_s']:8.0f} messages/s  {graph['mb_per_s']:6.2f} MB/s  "
           f"dropped {graph['dropped']}")
     print(f"  limit, the graph's message rate {graph['messages_per_s']:8.0f} messages/s (lockstep: the "
           "recorder cannot fall behind without dropping)   "
           f"ratio {graph['recorded_messages_per_s'] / graph['messages_per_s']:.3f}")
-    print(f"  10 s of paper68 at 1 kHz through the recorded graph: {graph['run_wall_time_s']:.1f} s wall "
-          f"(target < 10 s; {RECORDED_GRAPH_S / graph['run_wall_time_s']:.2f} sim s per wall s)")
+    print(f"  that run: steady window {graph['run_wall_time_s']:.1f} s, the command {graph['command_wall_s']:.1f} s "
+          f"(start-up and shut-down included)")
     print(f"recorder and report on {RECORDING_MINUTES:g} minutes of that traffic ({big['steps']} steps, "
           f"{big['messages']} messages, {big['bag_mb']:.0f} MB, published {TRAFFIC_SPEEDUP:g}x faster)")
     recorded = big["recorded_messages_per_s"]
@@ -366,6 +546,7 @@ def main() -> int:
           f"the bag, {big['recorder_rss_mb_at_end']:.0f} MB at the end (peak {big['recorder_rss_mb_peak']:.0f} MB)")
     print(f"  report peak memory {big['report_peak_rss_mb']:.0f} MB on it, {small['report_peak_rss_mb']:.0f} MB "
           f"on a {small['messages']}-message bag")
+    result["machine"]["load_average_at_end"] = os.getloadavg()
     Path("bench.json").write_text(json.dumps(result, indent=2) + "\n")
     print("wrote bench.json")
     return 0
