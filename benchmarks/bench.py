@@ -412,8 +412,9 @@ def _print_graph(result: dict) -> None:
           f"(target < {MAKE_DEMO_TARGET_S:g} s: "
           f"{_target(statistics.median(made) < MAKE_DEMO_TARGET_S, f'{statistics.median(made) - MAKE_DEMO_TARGET_S:.2f} s over')})")
     h = graph["gap"]
-    print("(h) the gap: the bench's steady 1 kHz / 1 kHz unrecorded figure against what the demo's progress line "
-          "shows (steps / time since bring-up began), medians of the runs above")
+    print("(h) the gap: the steady 1 kHz / 1 kHz unrecorded rate against the rate the demo's progress line ends on "
+          "(1 kHz / 10 kHz recorded, steps / wall_time_s: since bring-up began, start-up included); steps/s, "
+          "medians of the runs above")
     print(f"  {'control/physics':16s} {'steady':>8s} {'progress':>9s} {'command':>8s} {'start-up':>9s}   µs per step "
           "(steady)")
     for name in ("1k/1k", "1k/10k", "1k/1k rec", "1k/10k rec"):
