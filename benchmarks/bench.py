@@ -386,7 +386,8 @@ def _print_graph(result: dict) -> None:
           + ", ".join(f"n = {n} ({row['scenario']}) {row['steps_per_s']:.0f} steps/s, {row['us_per_step']:.0f} µs/step"
                       for n, row in e.items() if n != "3_to_7"))
     print(f"  n = 3 -> 7: graph µs per step x{e['3_to_7']['us_per_step_ratio']:.2f} "
-          f"(+{e['3_to_7']['us_per_step_added']:.0f} µs); in-process closed loop (e) above")
+          f"({e['3_to_7']['us_per_step_added']:+.0f} µs); the commands as a whole {runs['1k/1k']['command_wall_s']:.1f} s "
+          f"-> {runs['iiwa7 1k/1k']['command_wall_s']:.1f} s; in-process closed loop (e) above")
     f = graph["startup"]
     print(f"(f) start-up, `fxtsmc bringup --scenario paper68 --control-rate 1000 --physics-rate 10000 --duration 10 "
           f"--json [--no-record]`, median of {GRAPH_ROUNDS}")

@@ -23,6 +23,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 TIMEOUT_S = 600.0
@@ -46,9 +47,11 @@ def startup_of(result: dict, final_line_s: float | None) -> tuple[float | None, 
     return final_line_s - result["run_wall_time_s"], "fallback"
 
 
-def run_bringup_command(argv: list[str], env: dict, timeout_s: float = TIMEOUT_S) -> dict:
+def run_bringup_command(argv: list[str], env: dict, timeout_s: float = TIMEOUT_S,
+                        on_start: Callable[[subprocess.Popen, float], None] | None = None) -> dict:
     """Run `argv` (an `fxtsmc bringup ... --json` line); its result dict with "command" added.
-    Raises RuntimeError when it fails."""
+    `on_start(process, started)` is called once it runs (started: its perf_counter start, the
+    zero of the "command" times). Raises RuntimeError when it fails."""
     stderr_lines: list[str] = []
     last_progress = [None]  # perf_counter when the latest progress line was read
     started = time.perf_counter()
@@ -62,6 +65,8 @@ def run_bringup_command(argv: list[str], env: dict, timeout_s: float = TIMEOUT_S
 
         reader = threading.Thread(target=read_stderr, daemon=True)
         reader.start()
+        if on_start is not None:
+            on_start(process, started)
         killer = threading.Timer(timeout_s, process.kill)  # a run that hangs is ended, and said so
         killer.start()
         try:
