@@ -43,7 +43,8 @@ included), the latter being what a user waits for.
 Printed in the order a, b, e, c, e, f, g, h, d. Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
 with the built packages on the path (`source env.sh`). Fewer rounds for a quick look:
 FXTSMC_BENCH_ROUNDS (a, b, e; 5), FXTSMC_BENCH_GRAPH_ROUNDS (c, e, f, g, h; 3),
-FXTSMC_BENCH_DEMO_RUNS (`make demo`; 1), FXTSMC_BENCH_RECORDING_MINUTES (d; 10).
+FXTSMC_BENCH_DEMO_RUNS (`make demo`; 1), FXTSMC_BENCH_RECORDING_MINUTES (d; 10, at least the steps
+of one graph run).
 """
 
 from __future__ import annotations
@@ -279,7 +280,8 @@ def _recorder_section(env: dict, run: dict) -> dict:
         "steps_per_s": run["steps"] / run["run_wall_time_s"],
     }
     # (b) Ten minutes of that traffic; the recorder's memory sampled as the bag grows.
-    steps = int(RECORDING_MINUTES * 60 * graph["steps_per_s"])
+    # at least the run's own steps: the report needs the metric windows (9.6 s) of sim time
+    steps = max(int(RECORDING_MINUTES * 60 * graph["steps_per_s"]), run["steps"])
     big_bag = graph_bag.parent / "ten_minutes"
     samples = []
     with ProcessGroup(env) as group:
@@ -471,6 +473,11 @@ def _graph_section(env: dict, workdir: Path, in_process: dict) -> dict:
     return rounds
 
 
+def _save(result: dict) -> None:
+    """bench.json as far as measured (a late failure keeps the sections before it)."""
+    Path("bench.json").write_text(json.dumps(result, indent=2) + "\n")
+
+
 def main() -> int:
     result = {
         "machine": {"python": sys.version.split()[0], "platform": platform.platform(),
@@ -525,6 +532,7 @@ def main() -> int:
     try:
         print(f"graph runs: {GRAPH_ROUNDS} rounds of the ping-pong and {', '.join(GRAPH_RUNS)}", flush=True)
         result["graph"] = _graph_section(env, workdir, loop)
+        _save(result)
         _print_graph(result)
         recorder = result["recorder"] = _recorder_section(env, result["graph"]["runs"]["1k/1k rec"]["last_run"])
     finally:
@@ -549,7 +557,7 @@ def main() -> int:
     print(f"  report peak memory {big['report_peak_rss_mb']:.0f} MB on it, {small['report_peak_rss_mb']:.0f} MB "
           f"on a {small['messages']}-message bag")
     result["machine"]["load_average_at_end"] = os.getloadavg()
-    Path("bench.json").write_text(json.dumps(result, indent=2) + "\n")
+    _save(result)
     print("wrote bench.json")
     return 0
 
