@@ -20,9 +20,11 @@ included), the latter being what a user waits for.
 (e) The cost per step against n, n = 3 (paper68) and n = 7 (iiwa7), control = physics = 1 kHz:
     in-process (benchmarks/bench_ndof.py), printed after (b); through the graph (the unrecorded
     runs of (c), steady window), printed after (c).
-(c) The lockstep ROS graph (plant, trajectory, controller processes), 10 s of paper68, control
-    1 kHz, in interleaved rounds with a bare DDS ping-pong (benchmarks/dds_pingpong.py: two
-    processes, the nodes' executor, serialized Float64MultiArray, one round trip per exchange).
+(c) The lockstep ROS graph, 10 s of paper68, control 1 kHz, with the three nodes composed in one
+    process (bring-up's default) and with a process per node (--separate), in interleaved rounds
+    with a bare DDS ping-pong (benchmarks/dds_pingpong.py: two processes, the nodes' executor,
+    serialized Float64MultiArray, one round trip per exchange), the limit the targets use; and
+    the same ping-pong with both nodes in one process, the floor of the composed graph.
     Physics 1 kHz: graph steps/s against ping-pong round trips/s, target ≥ 0.7; per DDS delivery
     too (deliveries per step counted from a recorded run's bag and the unrecorded run's
     subscribers). Physics 10 kHz (the demo's rates): graph step time against the ping-pong
@@ -37,7 +39,8 @@ included), the latter being what a user waits for.
     progress line shows (1 kHz / 10 kHz, recorded, steps over the time since bring-up began):
     the four runs side by side and the factor each difference accounts for.
 (d) The recorder on the lockstep graph: messages/s recorded against the graph's message rate
-    (its 6 topics × steps / wall time), with the drop count, on the recorded 1 kHz / 1 kHz run of
+    (its 6 topics as the graph publishes them, traffic.published_per_step_run, over the steady
+    window), with the drop count, on the recorded 1 kHz / 1 kHz run of
     (c); then minutes of that traffic (benchmarks/traffic.py, sped up) with the recorder's
     memory as the bag grows and the report's peak memory on that bag against a small one.
 Printed in the order a, b, e, c, e, f, g, h, d. Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
@@ -130,15 +133,20 @@ PINGPONG_COUNT = 3000
 GRAPH_S = 10.0  # sim seconds of every graph run: the demo's 10 s (the CLI's runs cover 9.6 s at least)
 GRAPH_ROUNDS = int(os.environ.get("FXTSMC_BENCH_GRAPH_ROUNDS", "3"))
 DEMO_RUNS = int(os.environ.get("FXTSMC_BENCH_DEMO_RUNS", "1"))
-# The graph runs of one round, control 1 kHz in all: name -> (scenario, physics rate Hz, recorded).
+# The graph runs of one round, control 1 kHz in all: name -> (scenario, physics rate Hz, recorded,
+# a process per node); the others are bring-up's default, the three nodes composed in one process.
 GRAPH_RUNS = {
-    "1k/1k": ("paper68", 1000.0, False),
-    "1k/10k": ("paper68", 10000.0, False),
-    "1k/1k rec": ("paper68", 1000.0, True),
-    "1k/10k rec": ("paper68", 10000.0, True),  # what `make demo` runs
-    "iiwa7 1k/1k": ("iiwa7", 1000.0, False),
+    "1k/1k": ("paper68", 1000.0, False, False),
+    "1k/10k": ("paper68", 10000.0, False, False),
+    "1k/1k rec": ("paper68", 1000.0, True, False),
+    "1k/10k rec": ("paper68", 10000.0, True, False),  # what `make demo` runs
+    "iiwa7 1k/1k": ("iiwa7", 1000.0, False, False),
+    "1k/1k sep": ("paper68", 1000.0, False, True),
+    "1k/10k sep": ("paper68", 10000.0, False, True),
+    "iiwa7 1k/1k sep": ("iiwa7", 1000.0, False, True),
 }
 DEMO_RUN = "1k/10k rec"
+LAYOUTS = {"composed": "", "separate": " sep"}  # the run names' suffix of each
 PINGPONG_RATIO_TARGET = 0.7  # graph steps/s over ping-pong round trips/s at physics 1 kHz
 STEP_SLACK_US = 100.0  # at physics 10 kHz: graph step ≤ round trip + in-process step + this
 STARTUP_TARGET_S = 1.5
@@ -153,16 +161,18 @@ def _nodes_executor() -> str:
     return os.environ.get("FXTSMC_EXECUTOR", DEFAULT_EXECUTOR)
 
 
-def _pingpong_round_trips_per_s(env: dict) -> float:
+def _pingpong_round_trips_per_s(env: dict, one_process: bool = False) -> float:
+    """Round trips/s of the bare ping-pong: two processes, or (one_process) both nodes in one
+    process under one executor, the floor of nodes composed in one process."""
     from fxtsmc_tools.processes import ProcessGroup
 
     module = [sys.executable, str(BENCHMARKS / "dds_pingpong.py")]
     executor = ["--executor", _nodes_executor()]  # the nodes' executor
     with ProcessGroup(env) as group:
-        group.start("pong", [*module, "pong", *executor])
-        ping = subprocess.run([*module, "ping", "--count", str(PINGPONG_COUNT), *executor], env=env,
-                              capture_output=True,
-                              text=True, timeout=300)
+        if not one_process:
+            group.start("pong", [*module, "pong", *executor])
+        ping = subprocess.run([*module, "both" if one_process else "ping", "--count", str(PINGPONG_COUNT),
+                               *executor], env=env, capture_output=True, text=True, timeout=300)
     if ping.returncode != 0:
         raise RuntimeError(f"ping-pong failed: {ping.stderr.strip()}")
     return json.loads(ping.stdout)["round_trips_per_s"]
@@ -173,8 +183,9 @@ def _graph_run(name: str, env: dict, bag_dir: Path | None) -> dict:
     figures the bench compares under "figures"."""
     from bringup_command import bringup_argv, run_bringup_command
 
-    scenario, physics_rate_hz, _ = GRAPH_RUNS[name]
-    run = run_bringup_command(bringup_argv(scenario, CONTROL_RATE_HZ, physics_rate_hz, GRAPH_S, bag_dir), env)
+    scenario, physics_rate_hz, _, separate = GRAPH_RUNS[name]
+    run = run_bringup_command(bringup_argv(scenario, CONTROL_RATE_HZ, physics_rate_hz, GRAPH_S, bag_dir, separate),
+                              env)
     steps, command = run["steps"], run["command"]
     run["figures"] = {
         "steady_steps_per_s": steps / run["run_wall_time_s"],  # the plant's start call to the last answer
@@ -191,10 +202,11 @@ def _graph_rounds(env: dict, workdir: Path) -> dict:
     """GRAPH_ROUNDS interleaved rounds of the ping-pong and every GRAPH_RUNS run (the order of
     the runs rotated each round); {name: {"median", "rounds", "last_run"}}: the medians of each
     figure, every round's figures, and the last run's result dict (its bag kept, if recorded)."""
-    pingpong, samples, last = [], {name: [] for name in GRAPH_RUNS}, {}
+    pingpong, pingpong_one, samples, last = [], [], {name: [] for name in GRAPH_RUNS}, {}
     names = list(GRAPH_RUNS)
     for k in range(GRAPH_ROUNDS):
         pingpong.append(_pingpong_round_trips_per_s(env))
+        pingpong_one.append(_pingpong_round_trips_per_s(env, one_process=True))
         for name in names[k % len(names):] + names[:k % len(names)]:
             recorded = GRAPH_RUNS[name][2]
             bag_dir = workdir / f"{name.replace('/', '_').replace(' ', '_')}-{k}" if recorded else None
@@ -211,6 +223,8 @@ def _graph_rounds(env: dict, workdir: Path) -> dict:
     runs = {name: {"median": {key: median(rows, key) for key in rows[0]}, "rounds": rows, "last_run": last[name]}
             for name, rows in samples.items()}
     return {"pingpong_round_trips_per_s": statistics.median(pingpong), "pingpong_rounds": pingpong,
+            "pingpong_one_process_round_trips_per_s": statistics.median(pingpong_one),
+            "pingpong_one_process_rounds": pingpong_one,
             "executor": _nodes_executor(), "runs": runs,
             "startup_source": "bring-up" if sources == {"bring-up"} else "fallback"}
 
@@ -264,14 +278,14 @@ def _recorder_section(env: dict, run: dict) -> dict:
     """(d) on `run`, a recorded lockstep run's result dict (its bag kept)."""
     from fxtsmc_tools.bag.storage import open_bag
     from fxtsmc_tools.processes import ProcessGroup
-    from traffic import TOPICS
+    from traffic import TOPICS, published_per_step_run
 
     # (a) The real graph, recorded at its full rate.
     graph_bag = Path(run["bag"])
     bag = open_bag(str(graph_bag))
-    expected = {topic: run["steps"] + 1 for topic in TOPICS}  # states 0..N and an answer to each
+    expected = published_per_step_run(run["steps"])  # states 0..N and an answer to each
     counts = bag.counts
-    graph = {  # published: states 0..N and an answer to each, on every topic; recorded: in the bag
+    graph = {  # published (the graph's rule, traffic.py's too); recorded: in the bag
         "messages_per_s": sum(expected.values()) / run["run_wall_time_s"],
         "recorded_messages_per_s": sum(counts.get(t, 0) for t in TOPICS) / run["run_wall_time_s"],
         "run_wall_time_s": run["run_wall_time_s"], "command_wall_s": run["command"]["wall_s"],
@@ -292,6 +306,7 @@ def _recorder_section(env: dict, run: dict) -> dict:
         traffic = subprocess.Popen([sys.executable, str(BENCHMARKS / "traffic.py"), "--steps", str(steps),
                                     "--rate", str(TRAFFIC_SPEEDUP * graph["steps_per_s"])],
                                    env=env, stdout=subprocess.PIPE, text=True)
+        published = []
         while traffic.poll() is None:  # (bytes of the bag on disk, recorder memory)
             written = sum(f.stat().st_size for f in big_bag.glob("*.mcap")) if big_bag.is_dir() else 0
             samples.append((written, _rss_mb(recorder.process.pid)))
@@ -299,6 +314,8 @@ def _recorder_section(env: dict, run: dict) -> dict:
         traffic_wall_s = time.perf_counter() - traffic_started
         if traffic.returncode != 0:
             raise RuntimeError("the traffic publisher failed")
+        published = json.loads(traffic.stdout.read())["published"]
+        traffic.stdout.close()
         time.sleep(1.0)
         group.stop(["recorder"])
     big = open_bag(str(big_bag))
@@ -313,7 +330,7 @@ def _recorder_section(env: dict, run: dict) -> dict:
         "ten_minutes": {
             "steps": steps, "messages": big.message_count, "bag_mb": big.size_bytes / 1e6,
             "recorded_messages_per_s": big.message_count / traffic_wall_s,
-            "dropped": sum(max(steps - big.counts.get(t, 0), 0) for t in TOPICS),
+            "dropped": sum(max(published[t] - big.counts.get(t, 0), 0) for t in TOPICS),
             "recorder_rss_mb_at_10_percent": at_tenth, "recorder_rss_mb_at_end": rss[-1],
             "recorder_rss_mb_peak": max(rss),
             "report_peak_rss_mb": big_report_mb,
@@ -362,34 +379,39 @@ def _print_graph(result: dict) -> None:
     """(c), (e) through the graph, (f), (g), (h) from result["graph"] and result["in_process"]."""
     graph = result["graph"]
     runs = {name: run["median"] for name, run in graph["runs"].items()}
-    rt_per_s = graph["pingpong_round_trips_per_s"]
-    c = graph["physics_1k"]
-    print(f"(c) lockstep ROS graph, `fxtsmc bringup --json` (3 node processes, executor {graph['executor']}), "
-          f"{GRAPH_S:g} s of paper68, control {CONTROL_RATE_HZ:g} Hz, median of {GRAPH_ROUNDS} interleaved "
-          "rounds; steady = run_wall_time_s (start call to last answer), command = process start to exit")
-    print(f"  physics 1 kHz, not recorded: steady {c['steps_per_s']:6.0f} steps/s; the command as a whole "
-          f"{runs['1k/1k']['command_steps_per_s']:.0f} steps/s ({runs['1k/1k']['command_wall_s']:.1f} s)")
-    print(f"    limit, bare DDS ping-pong (2 processes, same executor, serialized Float64MultiArray, "
-          f"{PINGPONG_COUNT} round trips) {rt_per_s:.0f} round trips/s   ratio {c['ratio_vs_pingpong']:.3f} "
-          f"(target ≥ {PINGPONG_RATIO_TARGET}: "
-          f"{_target(c['ratio_vs_pingpong'] >= PINGPONG_RATIO_TARGET, f'{PINGPONG_RATIO_TARGET / c["ratio_vs_pingpong"]:.2f}x short')})")
-    print(f"    per DDS delivery (a message reaching one subscriber): the graph makes {c['deliveries_per_step']:.1f} "
-          f"per step, {c['deliveries_per_s']:.0f}/s; the ping-pong 2 per round trip, {2 * rt_per_s:.0f}/s   "
-          f"ratio {c['deliveries_ratio_vs_pingpong']:.3f}")
-    t = graph["physics_10k"]
-    print(f"  physics 10 kHz, not recorded: steady {runs['1k/10k']['steady_steps_per_s']:6.0f} steps/s; the command "
-          f"as a whole {runs['1k/10k']['command_steps_per_s']:.0f} steps/s ({runs['1k/10k']['command_wall_s']:.1f} s)")
-    print(f"    graph step {t['step_us']:.0f} µs against ping-pong round trip {t['round_trip_us']:.0f} µs + in-process "
-          f"step (a) {t['in_process_step_us']:.0f} µs + {STEP_SLACK_US:g} µs = {t['limit_us']:.0f} µs   margin "
-          f"{t['margin_us']:+.0f} µs (target step ≤ sum: "
-          f"{_target(t['margin_us'] >= 0, f'{-t['margin_us']:.0f} µs over')})")
-    e = graph["ndof"]
-    print("(e) through the graph (control = physics = 1 kHz, not recorded, steady window): "
-          + ", ".join(f"n = {n} ({row['scenario']}) {row['steps_per_s']:.0f} steps/s, {row['us_per_step']:.0f} µs/step"
-                      for n, row in e.items() if n != "3_to_7"))
-    print(f"  n = 3 -> 7: graph µs per step x{e['3_to_7']['us_per_step_ratio']:.2f} "
-          f"({e['3_to_7']['us_per_step_added']:+.0f} µs); the commands as a whole {runs['1k/1k']['command_wall_s']:.1f} s "
-          f"-> {runs['iiwa7 1k/1k']['command_wall_s']:.1f} s; in-process closed loop (e) above")
+    rt_per_s, rt_one_per_s = graph["pingpong_round_trips_per_s"], graph["pingpong_one_process_round_trips_per_s"]
+    print(f"(c) lockstep ROS graph, `fxtsmc bringup --json` (executor {graph['executor']}), {GRAPH_S:g} s of "
+          f"paper68, control {CONTROL_RATE_HZ:g} Hz, median of {GRAPH_ROUNDS} interleaved rounds; steady = "
+          "run_wall_time_s (start call to last answer), command = process start to exit")
+    print(f"  limit, bare DDS ping-pong (2 processes, same executor, serialized Float64MultiArray, {PINGPONG_COUNT} "
+          f"round trips): {rt_per_s:.0f} round trips/s; the same with both nodes in one process: "
+          f"{rt_one_per_s:.0f} round trips/s")
+    for layout, suffix in LAYOUTS.items():
+        c, t = graph[layout]["physics_1k"], graph[layout]["physics_10k"]
+        one, ten = runs[f"1k/1k{suffix}"], runs[f"1k/10k{suffix}"]
+        what = "the three nodes in one process (default)" if layout == "composed" else "a process per node (--separate)"
+        print(f"  {what}:")
+        print(f"    physics 1 kHz, not recorded: steady {c['steps_per_s']:6.0f} steps/s; the command as a whole "
+              f"{one['command_steps_per_s']:.0f} steps/s ({one['command_wall_s']:.1f} s)")
+        print(f"      ratio to the 2-process ping-pong {c['ratio_vs_pingpong']:.3f} (target ≥ {PINGPONG_RATIO_TARGET}: "
+              f"{_target(c['ratio_vs_pingpong'] >= PINGPONG_RATIO_TARGET, f'{PINGPONG_RATIO_TARGET / c["ratio_vs_pingpong"]:.2f}x short')}); "
+              f"to the one-process ping-pong {c['ratio_vs_one_process_pingpong']:.3f}")
+        print(f"      per DDS delivery (a message reaching one subscriber): {c['deliveries_per_step']:.2f} per step, "
+              f"{c['deliveries_per_s']:.0f}/s; the ping-pong 2 per round trip, {2 * rt_per_s:.0f}/s   "
+              f"ratio {c['deliveries_ratio_vs_pingpong']:.3f}")
+        print(f"    physics 10 kHz, not recorded: steady {ten['steady_steps_per_s']:6.0f} steps/s; the command as a "
+              f"whole {ten['command_steps_per_s']:.0f} steps/s ({ten['command_wall_s']:.1f} s)")
+        print(f"      graph step {t['step_us']:.0f} µs against ping-pong round trip {t['round_trip_us']:.0f} µs + "
+              f"in-process step (a) {t['in_process_step_us']:.0f} µs + {STEP_SLACK_US:g} µs = {t['limit_us']:.0f} µs   "
+              f"margin {t['margin_us']:+.0f} µs (target step ≤ sum: "
+              f"{_target(t['margin_us'] >= 0, f'{-t['margin_us']:.0f} µs over')})")
+        e = graph[layout]["ndof"]
+        print(f"    (e) through the graph (control = physics = 1 kHz, not recorded, steady window): "
+              + ", ".join(f"n = {n} ({row['scenario']}) {row['steps_per_s']:.0f} steps/s, {row['us_per_step']:.0f} "
+                          "µs/step" for n, row in e.items() if n != "3_to_7"))
+        print(f"      n = 3 -> 7: graph µs per step x{e['3_to_7']['us_per_step_ratio']:.2f} "
+              f"({e['3_to_7']['us_per_step_added']:+.0f} µs); the commands as a whole {one['command_wall_s']:.1f} s "
+              f"-> {runs[f'iiwa7 1k/1k{suffix}']['command_wall_s']:.1f} s; in-process closed loop (e) above")
     f = graph["startup"]
     print(f"(f) start-up, `fxtsmc bringup --scenario paper68 --control-rate 1000 --physics-rate 10000 --duration 10 "
           f"--json [--no-record]`, median of {GRAPH_ROUNDS}")
@@ -420,7 +442,7 @@ def _print_graph(result: dict) -> None:
           "medians of the runs above")
     print(f"  {'control/physics':16s} {'steady':>8s} {'progress':>9s} {'command':>8s} {'start-up':>9s}   µs per step "
           "(steady)")
-    for name in ("1k/1k", "1k/10k", "1k/1k rec", "1k/10k rec"):
+    for name in ("1k/1k", "1k/10k", "1k/1k rec", "1k/10k rec", "1k/1k sep", "1k/10k sep"):
         r = runs[name]
         print(f"  {name:16s} {r['steady_steps_per_s']:8.0f} {r['progress_steps_per_s']:9.0f} "
               f"{r['command_steps_per_s']:8.0f} {r['startup_s']:8.2f}s   {1e6 / r['steady_steps_per_s']:8.0f}")
@@ -434,25 +456,27 @@ def _graph_section(env: dict, workdir: Path, in_process: dict) -> dict:
     runs = {name: run["median"] for name, run in rounds["runs"].items()}
     last = {name: run["last_run"] for name, run in rounds["runs"].items()}
     rt_per_s = rounds["pingpong_round_trips_per_s"]
+    rt_one_per_s = rounds["pingpong_one_process_round_trips_per_s"]
     steady = {name: run["steady_steps_per_s"] for name, run in runs.items()}
-    deliveries = _deliveries_per_step(last["1k/1k"], last["1k/1k rec"])
-    rounds["physics_1k"] = {
-        "steps_per_s": steady["1k/1k"], "ratio_vs_pingpong": steady["1k/1k"] / rt_per_s,
-        "target_ratio": PINGPONG_RATIO_TARGET,
-        "deliveries_per_step": deliveries, "deliveries_per_s": steady["1k/1k"] * deliveries,
-        "deliveries_ratio_vs_pingpong": steady["1k/1k"] * deliveries / (2 * rt_per_s)}
-    step_us, round_trip_us = 1e6 / steady["1k/10k"], 1e6 / rt_per_s
     in_process_us = in_process["physics_10000_hz"]["closed_loop_us_per_control_step"]
-    limit_us = round_trip_us + in_process_us + STEP_SLACK_US
-    rounds["physics_10k"] = {"step_us": step_us, "round_trip_us": round_trip_us,
-                             "in_process_step_us": in_process_us, "slack_us": STEP_SLACK_US,
-                             "limit_us": limit_us, "margin_us": limit_us - step_us}
-    ndof = {"3": {"scenario": "paper68", "steps_per_s": steady["1k/1k"], "us_per_step": 1e6 / steady["1k/1k"]},
-            "7": {"scenario": "iiwa7", "steps_per_s": steady["iiwa7 1k/1k"],
-                  "us_per_step": 1e6 / steady["iiwa7 1k/1k"]}}
-    ndof["3_to_7"] = {"us_per_step_ratio": ndof["7"]["us_per_step"] / ndof["3"]["us_per_step"],
-                      "us_per_step_added": ndof["7"]["us_per_step"] - ndof["3"]["us_per_step"]}
-    rounds["ndof"] = ndof
+    for layout, suffix in LAYOUTS.items():
+        one, ten, iiwa = (f"{name}{suffix}" for name in ("1k/1k", "1k/10k", "iiwa7 1k/1k"))
+        deliveries = _deliveries_per_step(last[one], last["1k/1k rec"])
+        step_us, round_trip_us = 1e6 / steady[ten], 1e6 / rt_per_s
+        limit_us = round_trip_us + in_process_us + STEP_SLACK_US
+        ndof = {"3": {"scenario": "paper68", "steps_per_s": steady[one], "us_per_step": 1e6 / steady[one]},
+                "7": {"scenario": "iiwa7", "steps_per_s": steady[iiwa], "us_per_step": 1e6 / steady[iiwa]}}
+        ndof["3_to_7"] = {"us_per_step_ratio": ndof["7"]["us_per_step"] / ndof["3"]["us_per_step"],
+                          "us_per_step_added": ndof["7"]["us_per_step"] - ndof["3"]["us_per_step"]}
+        rounds[layout] = {
+            "physics_1k": {"steps_per_s": steady[one], "ratio_vs_pingpong": steady[one] / rt_per_s,
+                           "ratio_vs_one_process_pingpong": steady[one] / rt_one_per_s,
+                           "target_ratio": PINGPONG_RATIO_TARGET, "deliveries_per_step": deliveries,
+                           "deliveries_per_s": steady[one] * deliveries,
+                           "deliveries_ratio_vs_pingpong": steady[one] * deliveries / (2 * rt_per_s)},
+            "physics_10k": {"step_us": step_us, "round_trip_us": round_trip_us, "in_process_step_us": in_process_us,
+                            "slack_us": STEP_SLACK_US, "limit_us": limit_us, "margin_us": limit_us - step_us},
+            "ndof": ndof}
     rounds["startup"] = {"source": rounds.pop("startup_source"), "target_s": STARTUP_TARGET_S,
                          "not_recorded_s": runs["1k/10k"]["startup_s"], "recorded_s": runs[DEMO_RUN]["startup_s"]}
     rounds["demo"] = {"command_wall_s": runs[DEMO_RUN]["command_wall_s"],
@@ -539,7 +563,8 @@ def main() -> int:
         shutil.rmtree(workdir, ignore_errors=True)
     graph, big, small = recorder["graph"], recorder["ten_minutes"], recorder["small_bag"]
     print(f"(d) recorder on the lockstep graph (the last recorded run of (c): {GRAPH_S:g} s of paper68, control "
-          f"{CONTROL_RATE_HZ:g} Hz, physics 1 kHz, 6 topics)")
+          f"{CONTROL_RATE_HZ:g} Hz, physics 1 kHz, 6 topics: 3 a step, /clock and /perturbation every 10th, "
+          "/reference every 100th)")
     print(f"  recorded {graph['recorded_messages_per_s']:8.0f} messages/s  {graph['mb_per_s']:6.2f} MB/s  "
           f"dropped {graph['dropped']}")
     print(f"  limit, the graph's message rate {graph['messages_per_s']:8.0f} messages/s (lockstep: the "

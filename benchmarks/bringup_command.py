@@ -31,11 +31,13 @@ PROGRESS_MARK = " steps/s"  # bring-up's progress lines end with the rate ("...,
 
 
 def bringup_argv(scenario: str, control_rate_hz: float, physics_rate_hz: float, duration_s: float,
-                 bag_dir: Path | None) -> list[str]:
-    """The command line of one lockstep run; bag_dir None: --no-record."""
+                 bag_dir: Path | None, separate: bool = False) -> list[str]:
+    """The command line of one lockstep run; bag_dir None: --no-record; separate: a process per
+    node (bring-up's --separate; default the three composed in one)."""
     record = ["--no-record"] if bag_dir is None else ["--output", str(bag_dir)]
     return ["fxtsmc", "bringup", "--scenario", scenario, "--control-rate", f"{control_rate_hz:g}",
-            "--physics-rate", f"{physics_rate_hz:g}", "--duration", f"{duration_s:g}", "--json", *record]
+            "--physics-rate", f"{physics_rate_hz:g}", "--duration", f"{duration_s:g}", "--json", *record,
+            *(["--separate"] if separate else [])]
 
 
 def startup_of(result: dict, final_line_s: float | None) -> tuple[float | None, str]:

@@ -2,6 +2,7 @@
 
     python benchmarks/dds_pingpong.py pong                 # echoes /fxtsmc_ping to /fxtsmc_pong
     python benchmarks/dds_pingpong.py ping --count 2000    # prints round trips per second
+    python benchmarks/dds_pingpong.py both --count 2000    # both nodes in one process, one executor
 
 Messages are std_msgs/Float64MultiArray with one value per joint, as the effort commands; QoS
 reliable, depth 1, as a lockstep exchange needs. They go as serialized bytes (raw
@@ -36,10 +37,16 @@ QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 PAYLOADS = ("serialized", "objects")
 
 
-def pong(executor_name: str, payload: str) -> int:
+def pong_node(payload: str) -> Node:
+    """The node that echoes each ping as a pong."""
     node = Node("fxtsmc_pong")
     publisher = node.create_publisher(Float64MultiArray, PONG, QOS)
     node.create_subscription(Float64MultiArray, PING, publisher.publish, QOS, raw=payload == "serialized")
+    return node
+
+
+def pong(executor_name: str, payload: str) -> int:
+    node = pong_node(payload)
     executor = EXECUTORS[executor_name]()
     executor.add_node(node)
     try:
@@ -50,7 +57,10 @@ def pong(executor_name: str, payload: str) -> int:
     return 0
 
 
-def ping(count: int, n_values: int, timeout_s: float, executor_name: str, payload: str) -> int:
+def ping(count: int, n_values: int, timeout_s: float, executor_name: str, payload: str,
+         with_pong: bool = False) -> int:
+    """The round trips; with_pong: the pong node in this process too, spun by the same executor
+    (the limit of nodes composed in one process)."""
     node = Node("fxtsmc_ping")
     publisher = node.create_publisher(Float64MultiArray, PING, QOS)
     replies = []
@@ -59,6 +69,8 @@ def ping(count: int, n_values: int, timeout_s: float, executor_name: str, payloa
                              lambda msg: replies.append(msg.data[0]), QOS, raw=serialized)
     executor = EXECUTORS[executor_name]()
     executor.add_node(node)
+    if with_pong:
+        executor.add_node(pong_node(payload))
     deadline = time.monotonic() + timeout_s
     while publisher.get_subscription_count() < 1 or node.count_publishers(PONG) < 1:
         if time.monotonic() > deadline:
@@ -95,7 +107,7 @@ def ping(count: int, n_values: int, timeout_s: float, executor_name: str, payloa
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="dds_pingpong", description=__doc__.strip().splitlines()[0])
-    parser.add_argument("role", choices=("ping", "pong"))
+    parser.add_argument("role", choices=("ping", "pong", "both"), help="both: ping and pong in this process")
     parser.add_argument("--count", type=int, default=2000)
     parser.add_argument("--values", type=int, default=3, help="doubles per message (default 3)")
     parser.add_argument("--executor", choices=tuple(EXECUTORS), default=DEFAULT_EXECUTOR,
@@ -108,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.role == "pong":
             return pong(args.executor, args.payload)
-        return ping(args.count, args.values, args.timeout, args.executor, args.payload)
+        return ping(args.count, args.values, args.timeout, args.executor, args.payload, with_pong=args.role == "both")
     finally:
         rclpy.try_shutdown()
 
