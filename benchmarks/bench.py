@@ -36,8 +36,9 @@ included), the latter being what a user waits for.
     command's wall time and bring-up's printed wall_time_s), target < 10 s; `make demo` in all
     (build done, bags and figures it writes removed afterwards), target < 20 s.
 (h) The gap between the bench's steady 1 kHz / 1 kHz unrecorded figure and what the demo's
-    progress line shows (1 kHz / 10 kHz, recorded, steps over the time since bring-up began):
-    the four runs side by side and the factor each difference accounts for.
+    run gives over its whole wall time (1 kHz / 10 kHz, recorded, steps over bring-up's
+    wall_time_s, start-up and shut-down included; until issue 16 the progress line divided
+    by about that): the runs side by side and the factor each difference accounts for.
 (d) The recorder on the lockstep graph: messages/s recorded against the graph's message rate
     (its 6 topics as the graph publishes them, traffic.published_per_step_run, over the steady
     window), with the drop count, on the recorded 1 kHz / 1 kHz run of
@@ -189,7 +190,7 @@ def _graph_run(name: str, env: dict, bag_dir: Path | None) -> dict:
     steps, command = run["steps"], run["command"]
     run["figures"] = {
         "steady_steps_per_s": steps / run["run_wall_time_s"],  # the plant's start call to the last answer
-        "progress_steps_per_s": steps / run["wall_time_s"],  # bring-up's progress line: since its start
+        "in_all_steps_per_s": steps / run["wall_time_s"],  # over bring-up's wall time, start-up included
         "command_steps_per_s": steps / command["wall_s"],  # process start to exit
         "run_wall_time_s": run["run_wall_time_s"], "wall_time_s": run["wall_time_s"],
         "command_wall_s": command["wall_s"], "startup_s": command["startup_s"],
@@ -437,14 +438,14 @@ def _print_graph(result: dict) -> None:
           f"(target < {MAKE_DEMO_TARGET_S:g} s: "
           f"{_target(statistics.median(made) < MAKE_DEMO_TARGET_S, f'{statistics.median(made) - MAKE_DEMO_TARGET_S:.2f} s over')})")
     h = graph["gap"]
-    print("(h) the gap: the steady 1 kHz / 1 kHz unrecorded rate against the rate the demo's progress line ends on "
-          "(1 kHz / 10 kHz recorded, steps / wall_time_s: since bring-up began, start-up included); steps/s, "
+    print("(h) the gap: the steady 1 kHz / 1 kHz unrecorded rate against the demo's over its wall time "
+          "(1 kHz / 10 kHz recorded, steps / wall_time_s: start-up and shut-down included); steps/s, "
           "medians of the runs above")
-    print(f"  {'control/physics':16s} {'steady':>8s} {'progress':>9s} {'command':>8s} {'start-up':>9s}   µs per step "
+    print(f"  {'control/physics':16s} {'steady':>8s} {'in all':>9s} {'command':>8s} {'start-up':>9s}   µs per step "
           "(steady)")
     for name in ("1k/1k", "1k/10k", "1k/1k rec", "1k/10k rec", "1k/1k sep", "1k/10k sep"):
         r = runs[name]
-        print(f"  {name:16s} {r['steady_steps_per_s']:8.0f} {r['progress_steps_per_s']:9.0f} "
+        print(f"  {name:16s} {r['steady_steps_per_s']:8.0f} {r['in_all_steps_per_s']:9.0f} "
               f"{r['command_steps_per_s']:8.0f} {r['startup_s']:8.2f}s   {1e6 / r['steady_steps_per_s']:8.0f}")
     print(f"  {h['from']:.0f} -> {h['to']:.0f} steps/s (x{h['to'] / h['from']:.2f}) = "
           + " x ".join(f"{factor:.2f} {what}" for what, factor in h["factors"].items()))
@@ -484,12 +485,12 @@ def _graph_section(env: dict, workdir: Path, in_process: dict) -> dict:
                       "make_demo_s": [_make_demo(env)["wall_s"] for _ in range(DEMO_RUNS)],
                       "make_demo_target_s": MAKE_DEMO_TARGET_S}
     # The gap as a chain: each factor changes one thing; their product is the whole ratio.
-    to = runs[DEMO_RUN]["progress_steps_per_s"]
+    to = runs[DEMO_RUN]["in_all_steps_per_s"]
     rounds["gap"] = {
         "from": steady["1k/1k"], "to": to,
         "factors": {"physics 10 kHz": steady["1k/10k"] / steady["1k/1k"],
                     "recording": steady["1k/10k rec"] / steady["1k/10k"],
-                    "start-up in the progress line": to / steady["1k/10k rec"]},
+                    "start-up and shut-down": to / steady["1k/10k rec"]},
         "added_us": {"physics 10 kHz": 1e6 / steady["1k/10k"] - 1e6 / steady["1k/1k"],
                      "recording (at 10 kHz)": 1e6 / steady["1k/10k rec"] - 1e6 / steady["1k/10k"],
                      "recording (at 1 kHz)": 1e6 / steady["1k/1k rec"] - 1e6 / steady["1k/1k"],

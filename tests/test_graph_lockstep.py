@@ -613,13 +613,15 @@ def test_the_controller_evaluates_the_reference_at_joint_states_off_the_control_
         warm_up(executor, lambda t_ns: (clock_pub.publish(fx.clock_msg(t_ns)), publish(t_ns)),
                 lambda: [{ns for ns in answered() if ns >= WARM_UP_NS}])
         announce_epoch(executor, epoch_pub, 1)
+        unreferenced = diagnostics[-1]["unreferenced_states"][0]  # the warm-up's (a state may beat its window)
         diagnostics.clear()
         clock_pub.publish(fx.clock_msg(5000 * ms))  # windows from 5 s to 5.2 s
         assert spin_until(executor, lambda: any(w[0] == 5100 * ms for w in windows), DEADLINE_S)
+        past_the_warning_throttle(executor)  # a warm-up warning does not hide this one
         publish(4995 * ms)  # before the first point held: no command, counted, warned
         wait_for_log(executor, tmp_path / "controller_node.log",
                      "no command for the state at t = 4.995000000 s: the reference held starts later, at "
-                     "t = 5.000000000 s (1 such states so far)")
+                     "t = 5.000000000 s")
         # States every 1.37 ms from 5.0003 s: none on the 1 kHz grid. Each answered at its time.
         times = [5000 * ms + 300_000 + k * 1_370_000 for k in range(40)]
         for t_ns in times:
@@ -631,7 +633,8 @@ def test_the_controller_evaluates_the_reference_at_joint_states_off_the_control_
             assert np.allclose(by_time[t_ns]["tau"], expected, rtol=1e-9, atol=1e-9), t_ns
             q_d = state(t_ns)[0] - by_time[t_ns]["e"]  # the reference the controller used
             assert np.max(np.abs(q_d - REFERENCE.sample(t_ns / 1e9).q_d)) < 1e-12
-        assert by_time[times[-1]]["unreferenced_states"][0] == 1 and by_time[times[-1]]["bad_references"][0] == 0
+        assert by_time[times[-1]]["unreferenced_states"][0] == unreferenced + 1
+        assert by_time[times[-1]]["bad_references"][0] == 0
         # Past the points held (5.2 s): the state waits for the window the next tick brings (the
         # controller never extrapolates), and is answered at its own time from it.
         late_ns = 5250 * ms + 123
@@ -640,6 +643,6 @@ def test_the_controller_evaluates_the_reference_at_joint_states_off_the_control_
         assert spin_until(executor, lambda: late_ns in answered(), DEADLINE_S)
         late = next(b for b in diagnostics if fx.time_to_ns(b["t"][0]) == late_ns)
         assert np.max(np.abs(state(late_ns)[0] - late["e"] - REFERENCE.sample(late_ns / 1e9).q_d)) < 1e-12
-        assert late["unreferenced_states"][0] == 1
+        assert late["unreferenced_states"][0] == unreferenced + 1
     finally:
         stop(processes)

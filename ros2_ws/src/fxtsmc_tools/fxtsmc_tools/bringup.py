@@ -165,7 +165,8 @@ class StartupPhases:
 
 
 class _Progress:
-    """One line on stderr: sim time / horizon and steps per wall second, at most twice a second."""
+    """One line on stderr: sim time / horizon and steps per wall second since `start` (the start
+    of the clock), at most twice a second."""
 
     def __init__(self, plan: BringupPlan) -> None:
         self.plan, self.start, self.last = plan, time.monotonic(), 0.0
@@ -394,7 +395,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         # topic carries one message per step, so their sum is the DDS deliveries per step.
         subscribers = {topic: node.count_subscribers(topic) for topic in RECORDED_TOPICS}
         start_client.call_async(Trigger.Request())
-        state["last_at"] = running_since = time.monotonic()
+        state["last_at"] = running_since = progress.start = time.monotonic()  # the line's rate: since the start
         # Done when the controller has answered the plant's last state, the one at the horizon.
         checked_at = time.monotonic()
         startup_printed = False
