@@ -49,20 +49,13 @@ class SinusoidSum:
 
     def sample(self, t: float) -> ReferenceSample:
         """q_d, q̇_d, q̈_d at time t (s)."""
-        angle = self.frequency * t + self.phase
-        sin, cos = np.sin(angle), np.cos(angle)
-        a_w = self.amplitude * self.frequency
-        return ReferenceSample(
-            q_d=self.offset + np.sum(self.amplitude * sin, axis=1),
-            q_dot_d=np.sum(a_w * cos, axis=1),
-            q_ddot_d=-np.sum(a_w * self.frequency * sin, axis=1),
-        )
+        return ReferenceSample(*(rows[0] for rows in self.sample_many([t])))
 
     def sample_many(self, times) -> ReferenceSample:
-        """q_d, q̇_d, q̈_d at each of `times` (s), (m, n) each: the formula of `sample` on all
-        times at once, the same elementwise products and the same reductions over the six
-        sinusoids (the contiguous last axis, summed in the same order), so the same floats
-        (checked bit for bit on the paper tapes, docs/performance.md)."""
+        """q_d, q̇_d, q̈_d at each of `times` (s), (m, n) each: the elementwise products and the
+        reductions over the six sinusoids (the contiguous last axis, summed in order) are the
+        same for any m, so every time gets the same floats (the in-process loop samples its
+        whole horizon at once, the trajectory node a window, `sample` one time)."""
         angle = self.frequency * np.asarray(times, dtype=float)[:, None, None] + self.phase
         sin, cos = np.sin(angle), np.cos(angle)
         a_w = self.amplitude * self.frequency
