@@ -7,13 +7,15 @@ answers) and one diagnostics message. A state later than every reference point w
 next window (in lockstep the plant waits with it); a state that no reference covers (before
 the first point held, or replaced by a newer state while it waited) gets no command and is
 counted (`unreferenced_states` in the diagnostics) and warned about. Its time comes from the
-stamps it receives: it does not subscribe to /clock (use_sim_time stays false). The law is the `law` parameter (the paper's, or a comparison law with
-the exact model of arm3), its switching term sampled as `switching` says. New gains, law or
+stamps it receives: it does not subscribe to /clock (use_sim_time stays false).
+The law is the `law` parameter (the paper's, or a comparison law with the exact model of
+arm3), its switching term sampled as `switching` says. New gains, law or
 variant are validated in the on-set callback and swapped in whole at the next control step.
 
 Stamps follow the loop's one rule (interface.StampRule), judged against the last state
-answered: a joint state or a reference stamped before t = 0, or older than that state while
-the plant's reset epoch is unchanged, is refused (bad_joint_states, bad_references; a throttled
+answered: a joint state or a reference window whose first point is stamped before t = 0, or
+older than that state while the plant's reset epoch is unchanged (a window keeps its points
+after that state, if it has any), is refused (bad_joint_states, bad_references; a throttled
 warning with the reason). The same stamp again is the plant republishing a state whose command
 was lost: the command sent for it goes out again, byte for byte, without running the law (it
 may hold state) and without diagnostics (`commands` counts it: commands sent, not states
