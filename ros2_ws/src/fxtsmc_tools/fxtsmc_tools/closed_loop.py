@@ -93,6 +93,19 @@ def reference_table(reference, times: np.ndarray) -> list[ReferenceSample]:
     return [ReferenceSample(*row) for row in zip(*reference.sample_many(times))]
 
 
+def command_delays(command_delay_steps, m: int) -> list[int]:
+    """One delay (physics steps, int >= 0) per control step; ValueError saying what is wrong."""
+    try:
+        delays = ([command_delay_steps] * m if isinstance(command_delay_steps, (int, np.integer))
+                  else list(command_delay_steps))
+    except TypeError:  # neither an int nor a sequence
+        delays = []
+    if len(delays) != m or any(isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0 for d in delays):
+        raise ValueError(f"command_delay_steps: expected an int >= 0 or {m} of them (one per control step), got "
+                         f"{command_delay_steps!r}"[:300])
+    return [int(d) for d in delays]
+
+
 def run_closed_loop(
     *,
     scenario: Scenario,
@@ -101,11 +114,17 @@ def run_closed_loop(
     gains: Gains | None = None,
     duration_s: float | None = None,
     controller: Controller | None = None,
+    command_delay_steps=0,
 ) -> Tape:
     """Run `scenario` and return its tape (deterministic). The controller is the paper's law
     with `gains` and the torque limit of the robot's controller configuration
     (fxtsmc_controller.robot_gains; the paper's gains and the effort limits for arm3), unless
-    `controller` is given: any `controller(q, q_dot, reference_sample) -> LawTerms`."""
+    `controller` is given: any `controller(q, q_dot, reference_sample) -> LawTerms`.
+
+    command_delay_steps: physics steps from a state to the step its command takes effect at
+    (an int, or one per control step: a latency that varies), as a graph's latency delays it;
+    until then the torque held is the last command that took effect (zero at first), and
+    commands take effect in the order they arrive. 0 is the lockstep loop."""
     config = controller_config(scenario.robot.name)
     gains = config.gains if gains is None else gains
     if gains.n_joints != scenario.robot.n_joints:
@@ -116,6 +135,7 @@ def run_closed_loop(
         raise ValueError(f"duration must be a positive number of seconds, got {duration_s!r}")
     m, n = int(round(duration_s * control_rate_hz)), scenario.robot.n_joints
     check_memory(n, duration_s, control_rate_hz, physics_rate_hz)  # before anything is allocated
+    delays = command_delays(command_delay_steps, m)
     robot = scenario.robot
     torque_limit = np.asarray(config.torque_limit, dtype=float)  # the controller's (≤ the actuators')
     if controller is None:  # the paper's law, explicit (law_for_robot's default)
@@ -132,12 +152,18 @@ def run_closed_loop(
         signals["tau_p"][:] = tau_p[::substeps]  # τ_p at each control step's first physics step
         tau_p_rows = tau_p.tolist()
         references = reference_table(reference, np.arange(m) * substeps * plant.time_step)
+        arrivals = {}  # physics step -> the command that takes effect there (the last to arrive)
         for i in range(m):
             state = plant.state()
             ref = references[i]
             terms = controller(state.q, state.q_dot, ref)
-            signals["tau"][i] = plant.set_torque(terms.tau)
-            for row in tau_p_rows[i * substeps:(i + 1) * substeps]:
+            arrivals[i * substeps + delays[i]] = terms.tau
+            for j, row in enumerate(tau_p_rows[i * substeps:(i + 1) * substeps]):
+                command = arrivals.pop(i * substeps + j, None)
+                if command is not None:
+                    plant.set_torque(command)
+                if j == 0:
+                    signals["tau"][i] = plant.applied_torque  # held over this control step's first physics step
                 plant.step(row)
             signals["q"][i], signals["q_dot"][i] = state.q, state.q_dot
             signals["q_d"][i], signals["q_dot_d"][i] = ref.q_d, ref.q_dot_d

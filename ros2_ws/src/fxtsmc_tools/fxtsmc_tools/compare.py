@@ -266,7 +266,27 @@ def build_parser() -> argparse.ArgumentParser:
                         help="write the overlay Figures 2, 3 and 5 into DIR")
     parser.add_argument("--rate-curve", action="store_true",
                         help="instead: the paper's law with each switching variant at 250 Hz..10 kHz")
+    parser.add_argument("--delay-study", action="store_true",
+                        help="instead: every law with its command delayed 0..2 control periods "
+                             "(fxtsmc_tools.delay_study)")
     return parser
+
+
+def _delay_study(args, scenario) -> int:
+    from fxtsmc_tools.delay_study import delay_study, delay_table, write_delay_figure
+
+    result = delay_study(scenario, args.control_rate, args.physics_rate)
+    if args.plots:
+        result["figures"] = [str(write_delay_figure(result, args.plots))]
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    title = (f"fxtsmc compare --delay-study: {scenario.name}, control {args.control_rate:g} Hz, physics "
+             f"{args.physics_rate:g} Hz, {scenario.duration_s:g} s, each command taking effect d physics steps late")
+    print(delay_table(result, title=title))
+    for path in result.get("figures", []):
+        print(f"figure: {path}")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -294,6 +314,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if scenario.robot.name != "arm3":
         parser.error(f"the comparison laws have the exact model of arm3 only, not of {scenario.robot.name}")
+    if args.delay_study:
+        return _delay_study(args, scenario)
     result = compare(scenario, args.control_rate, args.physics_rate, args.plots)
     if args.json:
         print(json.dumps(result))
