@@ -25,7 +25,8 @@ class TrackingMetrics:
         return dataclasses.asdict(self)
 
 
-def _in_window(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+def in_window(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+    """The samples of `t` inside `window` (s), its ends included to the sample slack."""
     return (t >= window[0] - _WINDOW_SLACK_S) & (t <= window[1] + _WINDOW_SLACK_S)
 
 
@@ -75,12 +76,12 @@ class MetricsAccumulator:
         e, e_dot, tau = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (e, e_dot, tau))
         if t.size == 0:
             return
-        in_rmse = _in_window(t, RMSE_WINDOW_S)
+        in_rmse = in_window(t, RMSE_WINDOW_S)
         self._square_sums["e"] += np.sum(np.square(e[in_rmse]), axis=0)
         self._square_sums["e_dot"] += np.sum(np.square(e_dot[in_rmse]), axis=0)
         self._rmse_count += int(in_rmse.sum())
         for window, peak in self._peaks.items():
-            inside = _in_window(t, window)
+            inside = in_window(t, window)
             if inside.any():
                 np.maximum(peak, np.max(np.abs(tau[inside]), axis=0), out=peak)
                 self._peak_counts[window] += int(inside.sum())

@@ -63,9 +63,8 @@ def node_parameters(plan: BringupPlan) -> dict[str, dict]:
     }
 
 
-NODE_MODULES = {"trajectory": ("fxtsmc_trajectory", "fxtsmc_sim.trajectory_node"),
-                "controller": ("fxtsmc_controller", "fxtsmc_controller.controller_node"),
-                "plant": ("fxtsmc_plant", "fxtsmc_sim.plant_node")}  # process: (node, module), in start order
+NODE_MODULES = {"trajectory": "fxtsmc_sim.trajectory_node", "controller": "fxtsmc_controller.controller_node",
+                "plant": "fxtsmc_sim.plant_node"}  # a process per node: its module, in start order
 GRAPH_PROCESS, GRAPH_MODULE = "graph", "fxtsmc_tools.graph"
 
 
@@ -74,27 +73,16 @@ def process_names(plan: BringupPlan) -> list[str]:
     return [GRAPH_PROCESS] if plan.composed else list(NODE_MODULES)
 
 
-def node_commands(plan: BringupPlan, params_file: Path, nodes_file: Path | None = None) -> list[tuple[str, list[str]]]:
+def node_commands(plan: BringupPlan, params_file: Path, nodes_file: Path) -> list[tuple[str, list[str]]]:
     """(name, argv) of each node process, in start order (the plant last, as it starts the
-    clock). Composed, one process reads the robot's params file and then `nodes_file`, where the
-    caller has written node_parameters(plan) with a section per node; else each node gets its
-    own as `-p`."""
+    clock): one process (composed) or one per node, each reading the robot's params file and then
+    `nodes_file`, where the caller has written nodes_params_yaml(plan), a section per node (a node
+    takes its own section)."""
     python = sys.executable
+    files = ["--ros-args", "--params-file", str(params_file), "--params-file", str(nodes_file)]
     if plan.composed:
-        return [(GRAPH_PROCESS, [python, "-m", GRAPH_MODULE, "--ros-args", "--params-file", str(params_file),
-                                 "--params-file", str(nodes_file)])]
-    parameters = node_parameters(plan)
-    commands = []
-    for process, (node, module) in NODE_MODULES.items():
-        files = ["--params-file", str(params_file)] if node == "fxtsmc_controller" else []
-        overrides = [x for name, value in parameters[node].items() for x in ("-p", f"{name}:={_ros_value(value)}")]
-        commands.append((process, [python, "-m", module, "--ros-args", *files, *overrides]))
-    return commands
-
-
-def _ros_value(value) -> str:
-    """A parameter value as `-p` reads it: repr of a float (every digit), lower-case booleans."""
-    return str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else str(value)
+        return [(GRAPH_PROCESS, [python, "-m", GRAPH_MODULE, *files])]
+    return [(process, [python, "-m", module, *files]) for process, module in NODE_MODULES.items()]
 
 
 def nodes_params_yaml(plan: BringupPlan) -> str:
@@ -308,7 +296,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         if plan.bag_dir is not None:
             group.start("recorder", gated(recorder_command(plan.bag_dir), RECORDER_PRELOAD), stdin=subprocess.PIPE,
                         stdout=recorder_log, stderr=recorder_log)
-        nodes_file = tempfile.NamedTemporaryFile("w", prefix="fxtsmc-nodes-", suffix=".yaml")  # composed
+        nodes_file = tempfile.NamedTemporaryFile("w", prefix="fxtsmc-nodes-", suffix=".yaml")
         nodes_file.write(nodes_params_yaml(plan))
         nodes_file.flush()
         for name, argv in node_commands(plan, params_file_for(plan.scenario), Path(nodes_file.name)):

@@ -19,7 +19,6 @@ DELAYS_STEPS = (0, 2, 5, 7, 10, 15, 20)
 CASES = (("fxtsmc", "explicit"), ("fxtsmc", "boundary_layer"), ("fxtsmc", "implicit"),
          ("computed_torque", None), ("boundary_layer_smc", None), ("ntsm", None))  # (law, switching)
 DIVERGED_RAD = 0.1  # max |e| over the metric window past this: the run did not track
-WINDOW_S = (2.0, 10.0)  # the paper's metric window
 
 
 def case_name(law: str, switching: str | None) -> str:
@@ -31,6 +30,7 @@ def delay_study(scenario, control_rate_hz: float = 1000.0, physics_rate_hz: floa
     """{"rows": [{law, switching, delay_steps, delay_periods, rmse_position_rad, max_abs_e_rad,
     diverged}], ...} for every case and delay (deterministic)."""
     from fxtsmc_controller.sampled_law import Switching
+    from fxtsmc_sim.metrics import RMSE_WINDOW_S, in_window, rmse
     from fxtsmc_tools.cli import law_for_scenario
     from fxtsmc_tools.closed_loop import run_closed_loop
 
@@ -43,15 +43,14 @@ def delay_study(scenario, control_rate_hz: float = 1000.0, physics_rate_hz: floa
                 tape = run_closed_loop(scenario=scenario, control_rate_hz=control_rate_hz,
                                        physics_rate_hz=physics_rate_hz, command_delay_steps=int(d),
                                        controller=law_for_scenario(law, scenario, switching))
-            window = (tape.t >= WINDOW_S[0] - 1e-9) & (tape.t <= WINDOW_S[1] + 1e-9)
-            e = tape.e[window]
-            rmse = np.sqrt(np.mean(e * e, axis=0))
+                e = tape.e[in_window(tape.t, RMSE_WINDOW_S)]  # the paper's metric window, [2, 10] s
+                error_rmse = rmse(e).tolist()
             max_abs_e = float(np.max(np.abs(e))) if np.all(np.isfinite(e)) else float("inf")
             rows.append({"law": law, "switching": variant, "delay_steps": int(d), "delay_periods": d / substeps,
-                         "rmse_position_rad": [float(x) for x in rmse], "max_abs_e_rad": max_abs_e,
+                         "rmse_position_rad": error_rmse, "max_abs_e_rad": max_abs_e,
                          "diverged": not max_abs_e <= DIVERGED_RAD})
     return {"scenario": scenario.name, "control_rate_hz": control_rate_hz, "physics_rate_hz": physics_rate_hz,
-            "diverged_rad": DIVERGED_RAD, "window_s": list(WINDOW_S), "rows": rows}
+            "diverged_rad": DIVERGED_RAD, "window_s": list(RMSE_WINDOW_S), "rows": rows}
 
 
 def delay_table(result: dict, *, title: str) -> str:
