@@ -17,6 +17,10 @@ Topics (DESIGN §3):
   /fxtsmc_controller/diagnostics std_msgs/Float64MultiArray in blocks (see DIAGNOSTIC_BLOCKS)
   /fxtsmc_plant/epoch            std_msgs/UInt32: the plant's reset epoch, 0 at its start, + 1 at
                                  every ~/reset (EPOCH_QOS; the stamp rule, StampRule, reads it)
+  /diagnostics                   diagnostic_msgs/DiagnosticArray at a human rate (STATUS_PERIOD_S of
+                                 wall time): each node's status, one DiagnosticStatus named after
+                                 the node, its figures as key/value strings (status_array,
+                                 status_values), as ROS's diagnostic tools read them
 
 Blocks: a Float64MultiArray whose layout.dim are consecutive labelled blocks of `data`
 (dim[i].size entries each, dim[i].stride = dim[i].size), not the axes of one array. A block
@@ -48,6 +52,8 @@ TOPIC_CLOCK = "/clock"
 TOPIC_PERTURBATION = "/perturbation"
 TOPIC_DIAGNOSTICS = "/fxtsmc_controller/diagnostics"
 TOPIC_EPOCH = "/fxtsmc_plant/epoch"
+TOPIC_STATUS = "/diagnostics"
+STATUS_PERIOD_S = 0.1  # wall; a status that `ros2 topic echo` shows without flooding
 
 
 def _keep_last(depth: int) -> QoSProfile:
@@ -80,6 +86,8 @@ PUBLISHER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=Reliabili
 PACING_QOS = PUBLISHER_QOS
 LOOP_QOS = _keep_last(1)
 REFERENCE_QOS = _keep_last(REFERENCE_DEPTH)
+# STATUS_QOS: /diagnostics, as ROS's diagnostic_updater publishes it (keep-last, reliable).
+STATUS_QOS = _keep_last(10)
 # EPOCH_QOS: the plant's reset epoch, its writer and every reader. Transient-local with depth 1:
 #   a reader that matches late still gets the current epoch.
 EPOCH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -539,3 +547,36 @@ def perturbation_blocks(t_ns, tau_p) -> dict:
     if len(rows) != len(t_ns) or len({row.size for row in rows}) > 1:
         raise ValueError(f"tau_p: expected one row of equal size per time, got {len(rows)} rows for {len(t_ns)} times")
     return {"t": np.array(t_ns, dtype=float) / 1e9, "tau_p": np.concatenate(rows)}
+
+
+# ---------------------------------------------------------------- status (/diagnostics)
+
+STATUS_OK, STATUS_WARN, STATUS_ERROR = 0, 1, 2  # DiagnosticStatus levels
+
+
+def status_array(node_name: str, level: int, message: str, values: dict, wall_ns: int):
+    """A DiagnosticArray holding one DiagnosticStatus of `node_name` (name and hardware_id):
+    level (STATUS_OK, _WARN, _ERROR), a one-line message, and `values` as key/value strings
+    (floats as repr, so they read back exactly; sequences comma-separated); stamped with wall time."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    def text(value) -> str:
+        if isinstance(value, (list, tuple, np.ndarray)):
+            return ",".join(text(v) for v in value)
+        if isinstance(value, (float, np.floating)):
+            return repr(float(value))
+        return str(value)
+
+    status = DiagnosticStatus(level=bytes([level]), name=node_name, message=message, hardware_id=node_name,
+                              values=[KeyValue(key=key, value=text(value)) for key, value in values.items()])
+    array_msg = DiagnosticArray(status=[status])
+    array_msg.header.stamp.sec, array_msg.header.stamp.nanosec = divmod(int(wall_ns), 1_000_000_000)
+    return array_msg
+
+
+def status_values(msg, node_name: str) -> dict[str, str] | None:
+    """{key: value} of `node_name`'s status in a DiagnosticArray, or None when it holds none."""
+    for status in msg.status:
+        if status.name == node_name:
+            return {kv.key: kv.value for kv in status.values}
+    return None
