@@ -78,8 +78,10 @@ def test_descriptors_come_from_the_table():
 
 
 @pytest.mark.parametrize("name, value, message", [
-    ("real_time_factor", -1.0, "real_time_factor: must be a finite number > 0 sim s per wall s, got -1.0"),
-    ("real_time_factor", 0.0, "real_time_factor: must be a finite number > 0"),
+    ("real_time_factor", -1.0, "real_time_factor: must be a finite number in (0, 100] sim s per wall s, got -1.0"),
+    ("real_time_factor", 0.0, "real_time_factor: must be a finite number in (0, 100]"),
+    ("real_time_factor", math.nan, "real_time_factor: must be a finite number in (0, 100]"),
+    ("real_time_factor", 101.0, "real_time_factor: must be a finite number in (0, 100] sim s per wall s, got 101.0"),
     ("watchdog_timeout_s", math.nan, "watchdog_timeout_s: must be a finite number > 0 s"),
     ("watchdog_timeout_s", math.inf, "watchdog_timeout_s: must be a finite number > 0 s"),
     ("watchdog_timeout_s", "0.1", "watchdog_timeout_s: must be a real number, got '0.1'"),
@@ -296,7 +298,7 @@ def test_lockstep_plant_applies_the_republish_timeout_and_refuses_the_rest(ros_e
         # Refusals: the lines of the issue, each with its reason, the value unchanged.
         _assert_refused(ros_env, PLANT, "mode", "free", "Trying to set a read-only parameter: mode")
         _assert_refused(ros_env, PLANT, "real_time_factor", "-1.0",
-                        "real_time_factor: must be a finite number > 0 sim s per wall s, got -1.0")
+                        "real_time_factor: must be a finite number in (0, 100] sim s per wall s, got -1.0")
         for name, value, reason in [
             ("scenario", "nope", "Trying to set a read-only parameter: scenario"),
             ("duration_s", -5.0, "Trying to set a read-only parameter: duration_s"),

@@ -132,6 +132,10 @@ class ControllerNode(Node):
         except ValueError as error:  # a comparison law on a robot without a model
             return SetParametersResult(successful=False, reason=str(error))
         self._next = (gains, limit, self._check_theorem(gains), law, built)
+        last = self._stamps.last_ns
+        self.get_logger().info(
+            f"{', '.join(sorted(changes))} accepted; in force from the next control step (the last state answered: "
+            + ("none" if last is None else f"t = {last / 1e9:.9f} s") + ")")
         return SetParametersResult(successful=True)
 
     def _new_run(self, t_ns: int) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 from fxtsmc_msgs_py.parameter_table import ParameterSpec
+from fxtsmc_sim.free_running import MAX_REAL_TIME_FACTOR
 from fxtsmc_sim.plant import physics_steps_per_control_step
 from fxtsmc_sim.scenarios import SCENARIOS
 
@@ -30,20 +31,21 @@ PLANT_PARAMETERS = (
     ParameterSpec("control_rate_hz", "double", 1000.0, "Hz", POSITIVE,
                   "states published (and commands awaited, in lockstep) per sim second", True, exclusive_low=True),
     ParameterSpec("mode", "string", "lockstep", "", None,
-                  "lockstep: wait for the command answering each state; free: physics on a wall-clock "
-                  "timer, zero-order hold", True, MODES),
+                  "lockstep: wait for the command answering each state; free: physics paced by the wall "
+                  "clock at real_time_factor, the newest command held (zero-order hold)", True, MODES),
     ParameterSpec("perturbation", "bool", True, "", None,
                   "whether the scenario's τ_p acts (and is published on /perturbation); applied at the "
                   "next physics step"),
     ParameterSpec("duration_s", "double", 0.0, "s", (0.0, math.inf),
                   "sim time at which the plant publishes its last state and stops; 0: the scenario's "
-                  "horizon", True),
+                  "horizon in lockstep, none in free mode (it runs until stopped)", True),
     ParameterSpec("republish_timeout_s", "double", 0.5, "s", POSITIVE,
                   "lockstep: wall time without an answer after which the current state is republished; "
                   "applied at the next check", exclusive_low=True),
     ParameterSpec("watchdog_timeout_s", "double", 0.1, "s", POSITIVE,
-                  "free mode: wall time without a valid command after which the torque is zeroed; "
-                  "applied at the next physics tick", exclusive_low=True),
+                  "free mode: wall time without a valid command after which the torque is zeroed, and "
+                  "the age of a state whose command is never applied; applied at the next tick",
+                  exclusive_low=True),
     ParameterSpec("min_subscribers", "integer", 1, "", (0, math.inf),
                   "subscriptions of /joint_states matched before state 0 goes out", True),
     ParameterSpec("autostart", "bool", True, "", None,
@@ -52,8 +54,9 @@ PLANT_PARAMETERS = (
                   "/clock ticks per sim second, each with the /perturbation window up to the next: at the "
                   "first state at or after each tick time (so at most control_rate_hz), and also with a "
                   "republished state and the last one", True, exclusive_low=True),
-    ParameterSpec("real_time_factor", "double", 1.0, "sim s per wall s", POSITIVE,
-                  "free mode: pace of the physics timer; applied from the next tick", exclusive_low=True),
+    ParameterSpec("real_time_factor", "double", 1.0, "sim s per wall s", (0.0, MAX_REAL_TIME_FACTOR),
+                  "free mode: sim seconds per wall second the physics keeps; applied at once (the steps due "
+                  "at the old pace first)", exclusive_low=True),
 )
 
 TRAJECTORY_PARAMETERS = (

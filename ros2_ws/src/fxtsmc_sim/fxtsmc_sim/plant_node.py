@@ -13,10 +13,14 @@ mode "lockstep" (default): publish state k; wait for the command that answers it
   subscriptions of /joint_states and a command publisher are matched; the current state is
   republished when no answer comes within `republish_timeout_s` (wall), so a message lost
   during discovery does not hang.
-mode "free": after the same handshake, physics on a wall-clock timer at the physics rate times
-  `real_time_factor` (sim s per wall s), the latest command held (zero-order hold), torque
-  zeroed when no valid command came for `watchdog_timeout_s` (wall). The command then lags the
-  state by the graph's latency; the paper's stiff law tolerates about one control period.
+mode "free": after the same handshake, physics paced by the wall clock at `real_time_factor`
+  (sim s per wall s; fxtsmc_sim.free_running): at every control tick of a steady wall-clock timer,
+  and whenever a command arrives, the plant computes the physics steps due by then (catching up in
+  whole steps when a tick is late) and publishes each state as its time comes. The newest command
+  is held (zero-order hold) from the step due when it arrived; a command answering an older state
+  than the one applied, or a state published longer ago than `watchdog_timeout_s` (wall), is
+  never applied; torque is zeroed when no command came for that long, and commands that come back
+  are applied again. It runs until stopped unless `duration_s` is given.
 A refused command (wrong length, non-finite) is counted and warned about (throttled); the
 held torque stays (in lockstep, the step still advances). At `duration_s` the plant publishes
 its last state and stops. `~/reset` (std_srvs/Trigger) restarts the scenario from time 0
@@ -26,6 +30,12 @@ state, so a node that sees time go back finds the new epoch already in its reade
 (interface.StampRule). Epoch 0 goes out at start-up, acknowledged before state 0 likewise.
 With `autostart` false the handshake also waits for `~/start` (std_srvs/Trigger), so that a
 bring-up can first make sure its recorder hears every topic.
+Status: /diagnostics (fx.TOPIC_STATUS) every fx.STATUS_PERIOD_S of wall time, the plant's figures
+as key/value strings (free_running.status_values): in free mode the real-time factor achieved
+(over the run and the last period), late ticks, late commands, watchdog trips, the commands
+applied, superseded and stale, each command's latency (wall time from the state's publication to
+the command answering it: p50, p99, p99.9, max) and the delay in physics steps with which each
+took effect; a last one when the plant stops.
 Parameters: the table in fxtsmc_sim.node_parameters; `perturbation`, `watchdog_timeout_s`,
 `real_time_factor` (free) and `republish_timeout_s` (lockstep) are applied when set, the rest
 is read-only.
@@ -33,14 +43,17 @@ is read-only.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock as WallClock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64MultiArray, UInt32
 from std_srvs.srv import Trigger
 
@@ -48,6 +61,7 @@ from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, declare_table, integers_as_floats
+from fxtsmc_sim.free_running import APPLIED, STALE, FreeRunStats, RealTimePace, status_values
 from fxtsmc_sim.perturbation import perturbation_table
 from fxtsmc_sim.node_parameters import PLANT_PARAMETERS, mode_rule, plant_rates_rule
 from fxtsmc_sim.plant import PyBulletPlant
@@ -57,6 +71,7 @@ HANDSHAKE_PERIOD_S = 0.01  # wall; how often the plant checks matching and answe
 WARN_PERIOD_S = 2.0
 EPOCH_ACK_TIMEOUT_S = 5.0  # wall; the longest wait for every subscriber to acknowledge an epoch
 PERTURBATION_CHUNK_STEPS = 1000  # τ_p computed for this many plant steps at a time
+MAX_BEHIND_S = 0.5  # wall; free mode: a plant this far behind its pace re-anchors it (and says so)
 
 
 class PlantNode(Node):
@@ -74,7 +89,8 @@ class PlantNode(Node):
         self._scenario = get_scenario(values["scenario"])
         physics_rate_hz, self._mode = values["physics_rate_hz"], values["mode"]
         self._perturbation_on = values["perturbation"]
-        self._duration_s = values["duration_s"] or self._scenario.duration_s
+        # 0: the scenario's horizon in lockstep (an experiment), none in free mode (until stopped)
+        self._duration_s = values["duration_s"] or (math.inf if self._mode == "free" else self._scenario.duration_s)
         self._tick_steps = max(1, round(physics_rate_hz / values["clock_rate_hz"]))  # physics steps
         self._next_tick = 0  # the physics step from which the next state brings a clock tick
         self._republish_timeout_s = values["republish_timeout_s"]
@@ -91,7 +107,6 @@ class PlantNode(Node):
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
         self._tau_p_first, self._tau_p_table = 0, np.empty((0, robot.n_joints))  # τ_p from that step on
         self._bad_commands = 0
-        self._watchdog_trips = 0
         self._waiting_ns = None  # lockstep: stamp of the published state awaiting its answer
         self._published_at = 0.0  # wall time of that publication
         self._started = self._done = False
@@ -109,11 +124,18 @@ class PlantNode(Node):
             Float64MultiArray, fx.TOPIC_COMMANDS, self._on_command, fx.LOOP_QOS, raw=True)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/start", self._on_start)
-        # timers (free mode's physics timer starts with the handshake)
-        self._physics_rate_hz, self._ticks = physics_rate_hz, 0
-        self._physics_period_s = 1.0 / (physics_rate_hz * real_time_factor)
-        self._physics_timer = None
+        self._status_pub = self.create_publisher(DiagnosticArray, fx.TOPIC_STATUS, fx.STATUS_QOS)
+        # free mode: the pace and its figures, from the handshake; the tick timer (a control period
+        # of wall time at the factor) starts with them
+        self._physics_rate_hz, self._real_time_factor = physics_rate_hz, real_time_factor
+        self._pace: RealTimePace | None = None
+        self._free = FreeRunStats(self._substeps, self._control_period_wall_s(), self._watchdog_timeout_s)
+        self._tick_timer = None
+        self._pace_resets = 0
+        self._status_at = (time.monotonic(), 0.0)  # (wall, sim s) at the last status
+        self._steady = WallClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(HANDSHAKE_PERIOD_S, self._on_handshake_timer)
+        self.create_timer(fx.STATUS_PERIOD_S, self._publish_status, clock=self._steady)
 
     # ------------------------------------------------------------ helpers
 
@@ -128,6 +150,9 @@ class PlantNode(Node):
                 self._scenario.perturbation, PERTURBATION_CHUNK_STEPS, self._plant.time_step, first_step=k)
         return self._tau_p_table[k - self._tau_p_first]
 
+    def _control_period_wall_s(self) -> float:
+        return self._substeps / (self._physics_rate_hz * self._real_time_factor)
+
     def _publish_state(self, again: bool = False) -> None:
         """/joint_states (first: the controller waits for it); with it a /clock tick when one is
         due, the state is published `again` or it is the last, and /perturbation from it to the
@@ -138,6 +163,8 @@ class PlantNode(Node):
             self._plant.joint_names, state.q, state.q_dot, self._plant.applied_torque, t_ns))
         self._waiting_ns, self._published_at = t_ns, time.monotonic()
         k = self._plant.step_count
+        if self._pace is not None:
+            self._free.state_published(t_ns, k, self._published_at, self._pace.due_at_s(k))
         due = k >= self._next_tick
         if due or again or self._done:
             self._clock_pub.publish(wire.clock_bytes(t_ns))
@@ -149,8 +176,9 @@ class PlantNode(Node):
     def _publish_perturbation_window(self, first_step: int) -> None:
         """τ_p at the states from first_step until the next tick (none past the horizon): the
         floats the plant applies at those physics steps (perturbation_table's, elementwise)."""
-        last_step = round(self._duration_s * self._physics_rate_hz)
-        steps = range(first_step, min(self._next_tick, last_step + 1), self._substeps)
+        end = self._next_tick if math.isinf(self._duration_s) else min(
+            self._next_tick, round(self._duration_s * self._physics_rate_hz) + 1)
+        steps = range(first_step, end, self._substeps)
         if not steps:
             return
         n = self._plant.n_joints
@@ -177,6 +205,36 @@ class PlantNode(Node):
     def _at_horizon(self) -> bool:
         return self._plant.time >= self._duration_s - 0.5 * self._plant.time_step
 
+    def _advance(self, now: float) -> None:
+        """Free mode: the physics steps due at wall time `now`, each state published on the way
+        (a late tick catches up); the watchdog first. A plant more than MAX_BEHIND_S behind its
+        pace cannot keep the factor: it re-anchors the pace at now, counted and warned about."""
+        if now - self._last_command_at > self._watchdog_timeout_s and np.any(self._plant.applied_torque != 0.0):
+            self._plant.set_torque(np.zeros(self._plant.n_joints))  # stale commands: zero torque
+            self._free.watchdog_trips += 1
+            self.get_logger().warning(
+                f"no command for {self._watchdog_timeout_s:g} s: torque zeroed by the watchdog "
+                f"(watchdog trips so far: {self._free.watchdog_trips})", throttle_duration_sec=WARN_PERIOD_S)
+        if now - self._pace.due_at_s(self._plant.step_count) > MAX_BEHIND_S:
+            self._pace_resets += 1
+            self._pace.anchor(now, self._plant.step_count)
+            self.get_logger().warning(
+                f"{MAX_BEHIND_S:g} s behind real time x {self._real_time_factor:g}: the pace re-anchored at "
+                f"t = {self._plant.time:.3f} s ({self._pace_resets} times so far)", throttle_duration_sec=WARN_PERIOD_S)
+        due = self._pace.due_steps(now)
+        while self._plant.step_count < due and not self._done:
+            self._step()
+            if self._plant.step_count % self._substeps == 0:
+                self._done = self._at_horizon()
+                self._publish_state()
+        if self._done:
+            self._stop_free_run()
+
+    def _stop_free_run(self) -> None:
+        self._tick_timer.cancel()
+        self._publish_status()
+        self.get_logger().info(f"horizon {self._duration_s:g} s reached; stopped")
+
     def _read_command(self, raw: bytes) -> tuple[np.ndarray | None, int | None]:
         """(τ, stamp it answers) of a serialized command; τ is None for a refused one (counted,
         warned)."""
@@ -199,9 +257,11 @@ class PlantNode(Node):
                     and self._command_sub.get_publisher_count()):
                 self._started = True
                 self._epoch_acknowledged()
-                self._publish_state()
                 if self._mode == "free":
-                    self._physics_timer = self.create_timer(self._physics_period_s, self._on_physics_timer)
+                    self._pace = RealTimePace(self._physics_rate_hz, self._real_time_factor, time.monotonic())
+                    self._tick_timer = self.create_timer(self._control_period_wall_s(), self._on_tick,
+                                                         clock=self._steady)
+                self._publish_state()
         elif self._mode == "lockstep" and time.monotonic() - self._published_at > self._republish_timeout_s:
             self.get_logger().info(
                 f"no answer to the state at t = {self._waiting_ns / 1e9:.6f} s; republishing",
@@ -209,16 +269,16 @@ class PlantNode(Node):
             self._publish_state(again=True)
 
     def _on_command(self, raw: bytes) -> None:
-        if self._mode == "lockstep" and self._waiting_ns is None:
+        if self._mode == "free":
+            self._on_free_command(raw)
+            return
+        if self._waiting_ns is None:
             return  # not started, or at the horizon
         tau, answers_ns = self._read_command(raw)
         if tau is not None:
-            if self._mode == "lockstep" and answers_ns not in (None, self._waiting_ns):
+            if answers_ns not in (None, self._waiting_ns):
                 return  # a late answer to a state already answered
             self._plant.set_torque(tau)
-            self._last_command_at = time.monotonic()
-        if self._mode == "free":
-            return
         for _ in range(self._substeps):  # zero-order hold over the physics substeps
             self._step()
         self._done = self._at_horizon()
@@ -227,21 +287,45 @@ class PlantNode(Node):
             self._waiting_ns = None
             self.get_logger().info(f"horizon {self._duration_s:g} s reached; stopped")
 
-    def _on_physics_timer(self) -> None:
-        if self._done:
+    def _on_free_command(self, raw: bytes) -> None:
+        """Free mode: physics up to now with the torque held so far, then the command judged
+        (FreeRunStats.judge_command) and, if applied, held from the next step."""
+        if self._pace is None or self._done:
+            return  # not started, or stopped
+        tau, answers_ns = self._read_command(raw)
+        if tau is None:
             return
-        if time.monotonic() - self._last_command_at > self._watchdog_timeout_s:
-            if np.any(self._plant.applied_torque != 0.0):  # stale commands: zero torque
-                self._plant.set_torque(np.zeros(self._plant.n_joints))
-                self._watchdog_trips += 1
-                self.get_logger().warning(
-                    f"no command for {self._watchdog_timeout_s:g} s: torque zeroed by the watchdog "
-                    f"(watchdog trips so far: {self._watchdog_trips})", throttle_duration_sec=WARN_PERIOD_S)
-        self._step()
-        self._ticks += 1
-        if self._ticks % self._substeps == 0:
-            self._done = self._at_horizon()
-            self._publish_state()
+        now = time.monotonic()
+        self._advance(now)
+        verdict = self._free.judge_command(answers_ns, now)
+        if verdict == APPLIED:
+            self._plant.set_torque(tau)
+            self._last_command_at = now
+            if answers_ns is not None:
+                self._free.took_effect(answers_ns, self._plant.step_count)
+        elif verdict == STALE:
+            self.get_logger().warning(
+                f"command answering t = {answers_ns / 1e9:.6f} s not applied: its state was published more than "
+                f"{self._watchdog_timeout_s:g} s ago ({self._free.commands[STALE]} such so far)",
+                throttle_duration_sec=WARN_PERIOD_S)
+
+    def _on_tick(self) -> None:
+        if not self._done:
+            self._advance(time.monotonic())
+
+    def _publish_status(self) -> None:
+        """The plant's status on /diagnostics (free_running.status_values: what it achieved)."""
+        now = time.monotonic()
+        (then, sim_then), sim_now = self._status_at, self._plant.time
+        self._status_at = (now, sim_now)
+        level, message, values = status_values(
+            mode=self._mode, t=sim_now, running=self._started and not self._done,
+            real_time_factor_set=self._real_time_factor,
+            real_time_factor_now=(sim_now - sim_then) / (now - then) if now > then else math.nan,
+            bad_commands=self._bad_commands, pace_resets=self._pace_resets,
+            watchdog_tripped=bool(self._pace is not None and now - self._last_command_at > self._watchdog_timeout_s),
+            free=self._free if self._pace is not None else None)
+        self._status_pub.publish(fx.status_array(self.NODE_NAME, level, message, values, time.time_ns()))
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Validate, then apply: from the next physics step, tick or check. The read-only rows
@@ -259,11 +343,16 @@ class PlantNode(Node):
         if "republish_timeout_s" in checked:
             self._republish_timeout_s = checked["republish_timeout_s"]
         if "watchdog_timeout_s" in checked:
-            self._watchdog_timeout_s = checked["watchdog_timeout_s"]
+            self._watchdog_timeout_s = self._free.watchdog_timeout_s = checked["watchdog_timeout_s"]
         if "real_time_factor" in checked:
-            self._physics_period_s = 1.0 / (self._physics_rate_hz * checked["real_time_factor"])
-            if self._physics_timer is not None:
-                self._physics_timer.timer_period_ns = round(self._physics_period_s * 1e9)
+            if self._pace is not None and not self._done:  # what was due at the old pace, then the new one
+                now = time.monotonic()
+                self._advance(now)
+                self._pace.anchor(now, self._plant.step_count, checked["real_time_factor"])
+            self._real_time_factor = checked["real_time_factor"]
+            self._free.control_period_s = self._control_period_wall_s()
+            if self._tick_timer is not None:
+                self._tick_timer.timer_period_ns = round(self._free.control_period_s * 1e9)
         return SetParametersResult(successful=True)
 
     def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -274,10 +363,16 @@ class PlantNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
-        self._done, self._last_command_at, self._ticks, self._next_tick = False, -np.inf, 0, 0
+        was_done = self._done
+        self._done, self._last_command_at, self._next_tick = False, -np.inf, 0
         self._epoch += 1  # explicit: the other nodes never guess a reset from time going back
         self._epoch_pub.publish(UInt32(data=self._epoch))
         self._epoch_acknowledged()
+        if self._pace is not None:  # free mode: the new run's pace starts now
+            self._free.new_run()
+            self._pace.anchor(time.monotonic(), 0)
+            if was_done:
+                self._tick_timer.reset()
         if self._started:
             self._publish_state()
         response.success, response.message = True, f"{self._scenario.name} reset to t = 0 (epoch {self._epoch})"

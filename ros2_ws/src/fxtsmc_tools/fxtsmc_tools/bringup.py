@@ -4,7 +4,10 @@ every process stopped, the metrics of `fxtsmc simulate` printed.
 
 The bring-up's own node listens to the controller's diagnostics (t, e, ė, τ for every state
 it answered) and accumulates the metrics from them in constant memory, with a progress line.
-It exits non-zero when a node dies, when the run stalls, or when it is interrupted.
+Free-running, it also listens to the plant's status on /diagnostics and reports what the plant
+achieved at the end (fxtsmc_sim.free_running: real-time factor, late ticks and commands,
+watchdog trips, command latency). It exits non-zero when a node dies, when the run stalls, or
+when it is interrupted.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from pathlib import Path
 FAILED_NODE_EXIT = 3  # a node died, the recorder failed, or the run stalled
 INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
 STALL_TIMEOUT_S = 60.0  # wall seconds without a new diagnostics message
+FREE_STOP_GRACE_S = 1.0  # wall; free mode: how long after the plant stopped its last answer may come
 CHECK_PERIOD_S = 0.1  # wall; how often the run loop looks at the processes and the progress
 POLL_PERIOD_S = 0.01  # wall; how often start-up looks at the graph
 
@@ -35,6 +39,7 @@ class BringupPlan:
     law: str = "fxtsmc"  # the controller's `law` and `switching` parameters
     switching: str = "explicit"
     composed: bool = True  # the three nodes in one process (fxtsmc_tools.graph), else a process each
+    real_time_factor: float = 1.0  # free mode: sim seconds per wall second
 
     @property
     def expected_steps(self) -> int:
@@ -59,7 +64,8 @@ def node_parameters(plan: BringupPlan) -> dict[str, dict]:
                          "physics_rate_hz": plan.physics_rate_hz, "control_rate_hz": plan.control_rate_hz,
                          "autostart": False,
                          # recorded: state 0 waits until the plant's own writer has matched the recorder too
-                         "min_subscribers": 1 if plan.bag_dir is None else 2},
+                         "min_subscribers": 1 if plan.bag_dir is None else 2,
+                         **({"real_time_factor": plan.real_time_factor} if plan.mode == "free" else {})},
     }
 
 
@@ -93,11 +99,11 @@ def nodes_params_yaml(plan: BringupPlan) -> str:
                           sort_keys=False)
 
 
-RECORDED_TOPICS = (  # every topic of the graph
+LOOP_TOPICS = (  # each published by exactly one node of the graph
     "/joint_states", "/reference", "/effort_controller/commands", "/fxtsmc_controller/diagnostics",
-    "/perturbation", "/clock", "/fxtsmc_plant/epoch", "/parameter_events",
+    "/perturbation", "/clock", "/fxtsmc_plant/epoch",
 )
-LOOP_TOPICS = RECORDED_TOPICS[:-1]  # each published by exactly one node of the graph
+RECORDED_TOPICS = (*LOOP_TOPICS, "/diagnostics", "/parameter_events")  # every topic of the graph
 RECORDER_NODE = "rosbag2_recorder"
 BRINGUP_NODE = "fxtsmc_bringup"
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint whose node is not yet discovered
@@ -305,6 +311,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         import rclpy
         from rclpy.executors import ExternalShutdownException
         from rclpy.node import Node
+        from diagnostic_msgs.msg import DiagnosticArray
         from std_msgs.msg import Float64MultiArray
         from std_srvs.srv import Trigger
 
@@ -312,6 +319,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         from fxtsmc_msgs_py import wire
         from fxtsmc_msgs_py.dds_transport import init_rclpy
         from fxtsmc_msgs_py.loop_executor import watcher_executor
+        from fxtsmc_sim.free_running import figures_from_status
         from fxtsmc_sim.metrics import MetricsAccumulator
         from fxtsmc_sim.scenarios import get_scenario
         from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
@@ -326,7 +334,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
     except BaseException:
         group.stop()
         raise
-    state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}, "names": {}}
+    state = {"steps": 0, "t": 0.0, "final": False, "last_at": time.monotonic(), "counters": {}, "names": {},
+             "plant": {}, "plant_stopped_at": None}
     horizon_ns = fx.time_to_ns(plan.duration_s - 0.5 / plan.physics_rate_hz)
 
     def on_diagnostics(raw: bytes) -> None:
@@ -343,7 +352,16 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         state["steps"] += 1
         state["t"] = float(blocks["t"][0])
 
+    def on_status(msg) -> None:
+        values = fx.status_values(msg, "fxtsmc_plant")
+        if values is None or "first step" not in startup.phases:
+            return
+        state["plant"] = figures_from_status(values)
+        if values["running"] == "False" and float(values["t"]) > 0 and state["plant_stopped_at"] is None:
+            state["plant_stopped_at"] = time.monotonic()
+
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS, on_diagnostics, fx.PACING_QOS, raw=True)
+    node.create_subscription(DiagnosticArray, fx.TOPIC_STATUS, on_status, fx.STATUS_QOS)
     start_client = node.create_client(Trigger, "/fxtsmc_plant/start")
     executor = watcher_executor()
     executor.add_node(node)
@@ -384,10 +402,13 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         subscribers = {topic: node.count_subscribers(topic) for topic in RECORDED_TOPICS}
         start_client.call_async(Trigger.Request())
         state["last_at"] = running_since = progress.start = time.monotonic()  # the line's rate: since the start
-        # Done when the controller has answered the plant's last state, the one at the horizon.
+        # Done when the controller has answered the plant's last state, the one at the horizon
+        # (free-running, that answer may be superseded or lost: then FREE_STOP_GRACE_S after the
+        # plant said it stopped).
         checked_at = time.monotonic()
         startup_printed = False
-        while not state["final"]:
+        while not (state["final"] or (plan.mode == "free" and state["plant_stopped_at"] is not None
+                                      and time.monotonic() - state["plant_stopped_at"] > FREE_STOP_GRACE_S)):
             executor.spin_once(timeout_sec=0.05)
             if not startup_printed and "first step" in startup.phases:
                 print(startup.line(), file=sys.stderr, flush=True)  # once, before any progress line
@@ -444,7 +465,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         "control_rate_hz": plan.control_rate_hz, "physics_rate_hz": plan.physics_rate_hz,
         "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes, "subscribers": subscribers,
         "bag": None if plan.bag_dir is None else str(plan.bag_dir),
-        **state["counters"], **state["names"], "wall_time_s": wall, "run_wall_time_s": running,
+        **state["counters"], **state["names"], **state["plant"], "wall_time_s": wall, "run_wall_time_s": running,
         "startup_s": startup.total_s if "first step" in startup.phases else None,
         "startup_phases": startup.phases,
         "steps_per_s": state["steps"] * plan.physics_rate_hz / plan.control_rate_hz / max(running, 1e-9),

@@ -3,7 +3,7 @@
     fxtsmc simulate --scenario paper68 [--control-rate HZ] [--physics-rate HZ] [--duration S] [--json]
     fxtsmc simulate --scenario paper68 --continuous [--solver rk45|rk4] [--max-step S] [--rtol R]
                     [--zero-crossing] [--json]
-    fxtsmc bringup --scenario paper68 [--mode lockstep|free] [--separate] [--duration S] [--json]
+    fxtsmc bringup --scenario paper68 [--mode lockstep|free [--real-time-factor F]] [--separate] [--duration S] [--json]
     fxtsmc report BAG [--json] [--plots DIR] [--scenario NAME]
     fxtsmc simulate --scenario paper68 [--law NAME] [--switching explicit|boundary_layer|implicit]
     fxtsmc bringup --scenario paper68 [--law NAME] [--switching VARIANT]
@@ -279,6 +279,26 @@ def domain_argument(text: str) -> int | str:
     return domain
 
 
+def real_time_factor_argument(text: str) -> float:
+    """An argparse type: a free-running plant's real-time factor, in (0, MAX_REAL_TIME_FACTOR]."""
+    from fxtsmc_sim.free_running import MAX_REAL_TIME_FACTOR
+
+    value = positive_number(text)
+    if value > MAX_REAL_TIME_FACTOR:
+        raise argparse.ArgumentTypeError(f"a real-time factor is at most {MAX_REAL_TIME_FACTOR:g} (sim s per wall s), "
+                                         f"got {text!r}")
+    return value
+
+
+def free_run_line(result: dict) -> str:
+    """What a free-running plant achieved (fxtsmc_sim.free_running's figures), in one line."""
+    latency = {name: seconds * 1e3 for name, seconds in result["command_latency_s"].items()}
+    return (f"free-running: real time x {result['real_time_factor']:.4f}; late ticks {result['late_ticks']:.2%} "
+            f"(latest {result['max_tick_lateness_s'] * 1e3:.2f} ms late); late commands {result['late_commands']:.2%}; "
+            f"watchdog trips {result['watchdog_trips']}; command latency p50 {latency['p50']:.3f} ms, "
+            f"p99 {latency['p99']:.3f}, p99.9 {latency['p999']:.3f}, max {latency['max']:.3f} ms")
+
+
 def _join_domain(choice: int | str) -> int:
     """Set ROS_DOMAIN_ID for this process and the nodes it starts; the domain, printed."""
     from fxtsmc_tools.domains import claim_free_domain
@@ -306,9 +326,13 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error("--boundary-width and --inertia-bound are for simulate; through the graph, set the "
                      "controller's parameters (ros2 param set /fxtsmc_controller boundary_width ...)")
     _controller(args, scenario, parser)  # a law the robot cannot run is refused here, not in the node
+    if args.real_time_factor is not None and args.mode != "free":
+        parser.error("--real-time-factor paces a free-running plant; add --mode free (lockstep runs as fast "
+                     "as the graph answers)")
     plan = BringupPlan(scenario=scenario.name, mode=args.mode, duration_s=duration,
                        control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate, bag_dir=bag_dir,
-                       law=args.law, switching=args.switching, composed=not args.separate)
+                       law=args.law, switching=args.switching, composed=not args.separate,
+                       real_time_factor=args.real_time_factor or 1.0)
     if args.domain is not None:
         try:
             _join_domain(args.domain)
@@ -342,6 +366,8 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     print(metrics_table(result, title=title, paper_columns=scenario.name == "paper68"))
     print(f"wall time {result['wall_time_s']:.2f} s in all (start-up {result['startup_s']:.2f} s; the run "
           f"{result['run_wall_time_s']:.2f} s, {result['steps_per_s']:.0f} physics steps/s)")
+    if "real_time_factor" in result:
+        print(free_run_line(result))
     if bag_dir is not None:
         print(f"recorded: {bag_dir}  (fxtsmc report {bag_dir}; ros2 bag info {bag_dir})")
     if "figures" in result:
@@ -514,6 +540,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_arguments(bringup, SCENARIOS)
     bringup.add_argument("--mode", choices=("lockstep", "free"), default="lockstep",
                          help="plant stepping: lockstep (default, deterministic) or free-running")
+    from fxtsmc_sim.free_running import MAX_REAL_TIME_FACTOR
+
+    bringup.add_argument("--real-time-factor", type=real_time_factor_argument, default=None, metavar="F",
+                         help="with --mode free: sim seconds per wall second (default 1; at most "
+                              f"{MAX_REAL_TIME_FACTOR:g})")
     bringup.add_argument("--domain", type=domain_argument, metavar="ID|auto",
                          help="the ROS_DOMAIN_ID to run in (default: the environment's); auto: one no "
                               "participant on this host uses, printed so that ros2 commands can join it")
