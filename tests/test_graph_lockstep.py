@@ -519,6 +519,23 @@ def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, r
     assert "torque zeroed by the watchdog (watchdog trips so far: 1)" in log
 
 
+def test_free_running_plant_runs_past_the_scenario_horizon_until_stopped(probe, ros_env, tmp_path):
+    """Free mode with no duration_s has no horizon (paper68's is 10 s): at 20 × real time the
+    states pass 12 s of sim time; SIGINT (Ctrl-C) then stops it cleanly, with exit code 0."""
+    node, executor = probe
+    stamps = []
+    node.create_subscription(JointState, fx.TOPIC_JOINT_STATES,
+                             lambda m: stamps.append(fx.ns_from_stamp(m.header.stamp)), fx.STREAM_QOS)
+    node.create_publisher(Float64MultiArray, fx.TOPIC_COMMANDS, fx.STREAM_QOS)  # the plant starts once matched
+    process = start("fxtsmc_sim.plant_node", ros_env, tmp_path, "-p", "mode:=free", "-p", "real_time_factor:=20.0")
+    try:
+        assert spin_until(executor, lambda: stamps and stamps[-1] > 12_000_000_000, DEADLINE_S)
+        assert process.poll() is None
+    finally:
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=DEADLINE_S) == 0
+
+
 def test_trajectory_sends_windows_ahead_and_again_on_a_repeated_tick(probe, ros_env, tmp_path):
     """window_s: at a tick t, windows of the reference go out until the points sent reach
     t + window_s (none past horizon_s); a republished tick brings the points from t on again;
