@@ -8,6 +8,7 @@
     fxtsmc simulate --scenario paper68 [--law NAME] [--switching explicit|boundary_layer|implicit]
     fxtsmc bringup --scenario paper68 [--law NAME] [--switching VARIANT]
     fxtsmc compare --scenario paper68 [--control-rate HZ] [--json] [--plots DIR] [--rate-curve]
+    fxtsmc compare --scenario paper68 --delay-study [--jitter FILE [--seed S]] [--json] [--plots DIR]
     fxtsmc sweep --scenario paper68 [--grid NAME=V1,V2 ...] [--monte-carlo N --seed S] --out DIR
     fxtsmc theory [--gains FILE] [--json]
     fxtsmc robot [--robot arm3|iiwa7] [--samples N] [--seed S] [--json]

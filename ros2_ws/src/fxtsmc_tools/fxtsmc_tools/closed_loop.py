@@ -93,6 +93,11 @@ def reference_table(reference, times: np.ndarray) -> list[ReferenceSample]:
     return [ReferenceSample(*row) for row in zip(*reference.sample_many(times))]
 
 
+def control_steps(duration_s: float, control_rate_hz: float) -> int:
+    """The number of samples of a run: t_k = k / control_rate_hz for k < round(duration_s · control_rate_hz)."""
+    return int(round(duration_s * control_rate_hz))
+
+
 def command_delays(command_delay_steps, m: int) -> list[int]:
     """One delay (physics steps, int >= 0) per control step; ValueError saying what is wrong."""
     try:
@@ -133,7 +138,7 @@ def run_closed_loop(
     duration_s = scenario.duration_s if duration_s is None else duration_s
     if not (np.isfinite(duration_s) and duration_s > 0):
         raise ValueError(f"duration must be a positive number of seconds, got {duration_s!r}")
-    m, n = int(round(duration_s * control_rate_hz)), scenario.robot.n_joints
+    m, n = control_steps(duration_s, control_rate_hz), scenario.robot.n_joints
     check_memory(n, duration_s, control_rate_hz, physics_rate_hz)  # before anything is allocated
     delays = command_delays(command_delay_steps, m)
     robot = scenario.robot

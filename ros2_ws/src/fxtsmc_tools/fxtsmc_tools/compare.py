@@ -19,6 +19,10 @@ law with each sampled-data variant of its switching term (explicit, boundary_lay
 implicit; fxtsmc_controller.sampled_law) at control rates from 250 Hz to 10 kHz (physics at
 --physics-rate) and tabulates the position RMSE and chattering index against the rate; with
 --plots, rate_curve.png.
+
+`fxtsmc compare --scenario NAME --delay-study [--jitter FILE [--seed S]] [--plots DIR] [--json]`
+instead runs every law with its command taking effect 0..2 control periods late, and with
+--jitter with the delays of a free-running bring-up's --json replayed (fxtsmc_tools.delay_study).
 """
 
 from __future__ import annotations
@@ -256,7 +260,7 @@ def write_overlay_figures(tapes: dict, directory: Path, *, title: str = "") -> l
 def build_parser() -> argparse.ArgumentParser:
     from fxtsmc_sim.scenarios import SCENARIOS
 
-    from fxtsmc_tools.cli import add_rate_arguments, output_folder
+    from fxtsmc_tools.cli import add_rate_arguments, output_folder, whole_number
 
     parser = argparse.ArgumentParser(prog="fxtsmc compare", description=__doc__.strip().splitlines()[1].strip())
     parser.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
@@ -269,13 +273,26 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--delay-study", action="store_true",
                         help="instead: every law with its command delayed 0..2 control periods "
                              "(fxtsmc_tools.delay_study)")
+    parser.add_argument("--jitter", metavar="FILE",
+                        help="with --delay-study: one more run per law replaying the command delays that "
+                             "FILE (the output of fxtsmc bringup --mode free --json, at these rates) counted, "
+                             "drawn per control step")
+    parser.add_argument("--seed", type=whole_number(0), default=None, metavar="S",
+                        help="with --jitter: the seed of the draws (default 0)")
     return parser
 
 
-def _delay_study(args, scenario) -> int:
-    from fxtsmc_tools.delay_study import delay_study, delay_table, write_delay_figure
+def _delay_study(args, scenario, parser: argparse.ArgumentParser) -> int:
+    from fxtsmc_tools.delay_study import (JitterFileError, delay_study, delay_table, read_delay_histogram,
+                                          write_delay_figure)
 
-    result = delay_study(scenario, args.control_rate, args.physics_rate)
+    jitter = None
+    if args.jitter is not None:
+        try:
+            jitter = read_delay_histogram(args.jitter, args.control_rate, args.physics_rate)
+        except JitterFileError as error:
+            parser.error(f"--jitter {error}")
+    result = delay_study(scenario, args.control_rate, args.physics_rate, jitter=jitter, seed=args.seed or 0)
     if args.plots:
         result["figures"] = [str(write_delay_figure(result, args.plots))]
     if args.json:
@@ -300,6 +317,10 @@ def main(argv: list[str] | None = None) -> int:
     problem = run_problem(scenario.robot.n_joints, scenario.duration_s, args.control_rate, args.physics_rate)
     if problem:
         parser.error(problem)
+    if args.jitter is not None and not args.delay_study:
+        parser.error("--jitter goes with --delay-study")
+    if args.seed is not None and args.jitter is None:
+        parser.error("--seed goes with --jitter")
     if args.rate_curve:
         for rate in RATE_CURVE_HZ:
             problem = run_problem(scenario.robot.n_joints, scenario.duration_s, rate, args.physics_rate)
@@ -315,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
     if scenario.robot.name != "arm3":
         parser.error(f"the comparison laws have the exact model of arm3 only, not of {scenario.robot.name}")
     if args.delay_study:
-        return _delay_study(args, scenario)
+        return _delay_study(args, scenario, parser)
     result = compare(scenario, args.control_rate, args.physics_rate, args.plots)
     if args.json:
         print(json.dumps(result))
