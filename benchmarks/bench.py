@@ -44,11 +44,19 @@ included), the latter being what a user waits for.
     window), with the drop count, on the recorded 1 kHz / 1 kHz run of
     (c); then minutes of that traffic (benchmarks/traffic.py, sped up) with the recorder's
     memory as the bag grows and the report's peak memory on that bag against a small one.
-Printed in the order a, b, e, c, e, f, g, h, d. Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
+(i) Free-running at real time (issue 17): `fxtsmc bringup --mode free --real-time-factor 1` for
+    FREE_S of paper68, control 1 kHz, physics 10 kHz, recorded, composed and separate in
+    interleaved rounds: the plant's own figures (real-time factor achieved, late ticks and the
+    latest, late commands, watchdog trips, command latency p50/p99/p99.9/max) against the
+    targets, the latency against the delay study's budget, and the position RMSE over [2, 10] s
+    and the settling time against the lockstep run's of (c). The composed run of the last round
+    is kept as free_run.json (the delay study's `--jitter` file).
+Printed in the order a, b, e, c, e, f, g, h, d, i. Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
 with the built packages on the path (`source env.sh`). Fewer rounds for a quick look:
 FXTSMC_BENCH_ROUNDS (a, b, e; 5), FXTSMC_BENCH_GRAPH_ROUNDS (c, e, f, g, h; 3),
 FXTSMC_BENCH_DEMO_RUNS (`make demo`; 1), FXTSMC_BENCH_RECORDING_MINUTES (d; 10, at least the steps
-of one graph run).
+of one graph run), FXTSMC_BENCH_FREE_ROUNDS (i; 3). FXTSMC_BENCH_ONLY=free runs (i) alone (with
+one lockstep run for its RMSE reference).
 """
 
 from __future__ import annotations
@@ -498,6 +506,85 @@ def _graph_section(env: dict, workdir: Path, in_process: dict) -> dict:
     return rounds
 
 
+FREE_S = 20.0  # sim seconds of a free run (the issue's 20 s)
+FREE_ROUNDS = int(os.environ.get("FXTSMC_BENCH_FREE_ROUNDS", "3"))
+FREE_TARGETS = {"real_time_factor": 0.99, "late_ticks": 0.001, "max_tick_lateness_s": 0.005, "late_commands": 0.01,
+                "watchdog_trips": 0, "rmse_ratio": 3.0, "settling_time_s": 1.0}
+# The delay study (docs/delay.md, paper68 at 1 kHz / 10 kHz): the paper's law, explicit, keeps its
+# RMSE within 3x of lockstep's up to 7 physics steps (0.7 ms) of command delay, within 1e-3 rad up to
+# 15 (1.5 ms).
+DELAY_BUDGET_S = {"rmse within 3x of lockstep": 7e-4, "tracking within 1e-3 rad": 1.5e-3}
+
+
+def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
+    """FREE_ROUNDS interleaved rounds of the free run, composed and separate; every run's figures,
+    their medians, and the targets (see the module's (i))."""
+    from bringup_command import bringup_argv, run_bringup_command
+
+    keys = ("real_time_factor", "late_ticks", "max_tick_lateness_s", "late_commands", "watchdog_trips")
+    runs = {layout: [] for layout in LAYOUTS}
+    for k in range(FREE_ROUNDS):
+        for layout in (list(LAYOUTS) if k % 2 == 0 else list(LAYOUTS)[::-1]):
+            bag_dir = workdir / f"free-{layout}-{k}"
+            run = run_bringup_command(bringup_argv("paper68", CONTROL_RATE_HZ, 10000.0, FREE_S, bag_dir,
+                                                   layout == "separate", real_time_factor=1.0), env)
+            shutil.rmtree(bag_dir, ignore_errors=True)
+            run.pop("startup_phases", None)
+            runs[layout].append(run)
+            if layout == "composed":
+                Path("free_run.json").write_text(json.dumps(run, indent=2) + "\n")
+            latency = run["command_latency_s"]
+            print(f"    round {k + 1}/{FREE_ROUNDS} {layout:9s} real time x {run['real_time_factor']:.4f}, late ticks "
+                  f"{run['late_ticks']:.3%} (latest {run['max_tick_lateness_s'] * 1e3:.1f} ms), late commands "
+                  f"{run['late_commands']:.2%}, latency p50 {latency['p50'] * 1e3:.2f} p99 {latency['p99'] * 1e3:.2f} "
+                  f"p99.9 {latency['p999'] * 1e3:.2f} max {latency['max'] * 1e3:.2f} ms", flush=True)
+    section = {"lockstep": {"rmse_position_rad": lockstep["rmse_position_rad"],
+                            "settling_time_s": lockstep["settling_time_s"]},
+               "targets": FREE_TARGETS, "delay_budget_s": DELAY_BUDGET_S}
+    for layout, rows in runs.items():
+        median = {key: statistics.median(row[key] for row in rows) for key in keys}
+        median["command_latency_s"] = {q: statistics.median(row["command_latency_s"][q] for row in rows)
+                                       for q in ("p50", "p99", "p999", "max")}
+        median["rmse_position_rad"] = [statistics.median(row["rmse_position_rad"][i] for row in rows)
+                                       for i in range(len(rows[0]["rmse_position_rad"]))]
+        settling = [row["settling_time_s"] for row in rows]
+        median["settling_time_s"] = None if None in settling else statistics.median(settling)
+        median["rmse_ratio"] = max(f / l for f, l in zip(median["rmse_position_rad"], lockstep["rmse_position_rad"]))
+        section[layout] = {"median": median, "runs": rows}
+    return section
+
+
+def _print_free(section: dict) -> None:
+    t = section["targets"]
+    print(f"(i) free-running at real time x 1, `fxtsmc bringup --mode free --real-time-factor 1 --json`, {FREE_S:g} s "
+          f"of paper68 recorded, control {CONTROL_RATE_HZ:g} Hz, physics 10 kHz, median of {FREE_ROUNDS} interleaved "
+          "rounds")
+    budget = ", ".join(f"{what} {s * 1e3:.1f} ms" for what, s in section["delay_budget_s"].items())
+    lockstep = section["lockstep"]
+    for layout in LAYOUTS:
+        m = section[layout]["median"]
+        latency = {q: v * 1e3 for q, v in m["command_latency_s"].items()}
+        print(f"  {layout}:")
+        print(f"    real-time factor {m['real_time_factor']:.4f} (target ≥ {t['real_time_factor']}: "
+              f"{_target(m['real_time_factor'] >= t['real_time_factor'], f'{t['real_time_factor'] - m['real_time_factor']:.4f} short')})")
+        print(f"    late ticks {m['late_ticks']:.3%} (target ≤ {t['late_ticks']:.1%}: "
+              f"{_target(m['late_ticks'] <= t['late_ticks'], f'x{m['late_ticks'] / t['late_ticks']:.1f}')}); "
+              f"the latest {m['max_tick_lateness_s'] * 1e3:.1f} ms (target ≤ {t['max_tick_lateness_s'] * 1e3:g} ms: "
+              f"{_target(m['max_tick_lateness_s'] <= t['max_tick_lateness_s'], f'x{m['max_tick_lateness_s'] / t['max_tick_lateness_s']:.1f}')})")
+        print(f"    late commands (after the next state) {m['late_commands']:.2%} (target ≤ {t['late_commands']:.0%}: "
+              f"{_target(m['late_commands'] <= t['late_commands'], f'x{m['late_commands'] / t['late_commands']:.1f}')}); "
+              f"watchdog trips {m['watchdog_trips']:g} (target 0: {_target(m['watchdog_trips'] == 0, 'tripped')})")
+        print(f"    command latency p50 {latency['p50']:.3f} ms, p99 {latency['p99']:.3f}, p99.9 {latency['p999']:.3f}, "
+              f"max {latency['max']:.3f} ms; the delay study's budget: {budget}")
+        settling = m["settling_time_s"]
+        print(f"    position RMSE over [2, 10] s " + ", ".join(f"{x:.2e}" for x in m["rmse_position_rad"])
+              + " rad against lockstep's " + ", ".join(f"{x:.2e}" for x in lockstep["rmse_position_rad"])
+              + f": x{m['rmse_ratio']:.2f} at most (target ≤ {t['rmse_ratio']:g}: "
+              f"{_target(m['rmse_ratio'] <= t['rmse_ratio'], f'x{m['rmse_ratio'] / t['rmse_ratio']:.2f}')}); settling "
+              + ("never" if settling is None else f"{settling:.3f} s") + f" (target ≤ {t['settling_time_s']:g} s: "
+              + _target(settling is not None and settling <= t["settling_time_s"], "late") + ")")
+
+
 def _save(result: dict) -> None:
     """bench.json as far as measured (a late failure keeps the sections before it)."""
     Path("bench.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -560,6 +647,9 @@ def main() -> int:
         _save(result)
         _print_graph(result)
         recorder = result["recorder"] = _recorder_section(env, result["graph"]["runs"]["1k/1k rec"]["last_run"])
+        _save(result)
+        print(f"free runs: {FREE_ROUNDS} rounds, composed and separate", flush=True)
+        result["free"] = _free_section(env, workdir, result["graph"]["runs"][DEMO_RUN]["last_run"])
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     graph, big, small = recorder["graph"], recorder["ten_minutes"], recorder["small_bag"]
@@ -582,12 +672,33 @@ def main() -> int:
           f"the bag, {big['recorder_rss_mb_at_end']:.0f} MB at the end (peak {big['recorder_rss_mb_peak']:.0f} MB)")
     print(f"  report peak memory {big['report_peak_rss_mb']:.0f} MB on it, {small['report_peak_rss_mb']:.0f} MB "
           f"on a {small['messages']}-message bag")
+    _print_free(result["free"])
     result["machine"]["load_average_at_end"] = os.getloadavg()
     _save(result)
     print("wrote bench.json")
     return 0
 
 
+def free_only() -> int:
+    """FXTSMC_BENCH_ONLY=free: (i) alone, after one lockstep run of the demo's for its reference."""
+    result = {"machine": {"python": sys.version.split()[0], "platform": platform.platform(),
+                          "load_average_at_start": os.getloadavg()}}
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+    os.environ.update(env)
+    workdir = Path(tempfile.mkdtemp(prefix="fxtsmc-bench-"))
+    try:
+        lockstep = _graph_run(DEMO_RUN, env, workdir / "lockstep")
+        result["free"] = _free_section(env, workdir, lockstep)
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+    _print_free(result["free"])
+    result["machine"]["load_average_at_end"] = os.getloadavg()
+    Path("bench_free.json").write_text(json.dumps(result, indent=2) + "\n")
+    print("wrote bench_free.json")
+    return 0
+
+
 if __name__ == "__main__":
     np.seterr(all="raise")
-    sys.exit(main())
+    sys.exit(free_only() if os.environ.get("FXTSMC_BENCH_ONLY") == "free" else main())

@@ -32,6 +32,7 @@ CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 ROLES = {  # a process's role by what its command line runs
     "fxtsmc_sim.plant_node": "plant", "fxtsmc_controller.controller_node": "controller",
     "fxtsmc_sim.trajectory_node": "trajectory", "fxtsmc_tools.bag": "recorder", "bringup": "bring-up",
+    "fxtsmc_tools.graph": "graph",
 }
 
 
@@ -100,16 +101,18 @@ class Sampler:
         return cpu
 
 
-def measure(physics_rate_hz: float, recorded: bool, env: dict, bag_dir: Path) -> dict:
-    """One run: wall and per-role CPU µs per step inside the steady window."""
+def measure(physics_rate_hz: float, recorded: bool, env: dict, bag_dir: Path, real_time_factor: float | None = None
+            ) -> dict:
+    """One run (free-running at real_time_factor when given): wall and per-role CPU µs per step
+    inside the steady window."""
     sampler, began = Sampler(), []
 
     def on_start(process, started: float) -> None:
         began.append(started)
         sampler.start(process.pid)
 
-    run = run_bringup_command(bringup_argv("paper68", 1000.0, physics_rate_hz, 10.0, bag_dir if recorded else None),
-                              env, on_start=on_start)
+    run = run_bringup_command(bringup_argv("paper68", 1000.0, physics_rate_hz, 10.0, bag_dir if recorded else None,
+                                           real_time_factor=real_time_factor), env, on_start=on_start)
     sampler.stop()
     if recorded:
         shutil.rmtree(bag_dir, ignore_errors=True)
@@ -125,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--physics-rates", type=float, nargs="+", default=[1000.0, 10000.0])
     parser.add_argument("--record", choices=("no", "yes"), nargs="+", default=["no", "yes"])
+    parser.add_argument("--free", type=float, metavar="F", help="free-running at real-time factor F")
     args = parser.parse_args(argv)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     configs = [(rate, record == "yes") for record in args.record for rate in args.physics_rates]
@@ -132,9 +136,10 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="fxtsmc-graph-cpu-") as workdir:
         for k in range(args.rounds):
             for rate, recorded in configs[k % len(configs):] + configs[:k % len(configs)]:
-                rows[(rate, recorded)].append(measure(rate, recorded, env, Path(workdir) / f"bag-{k}"))
+                rows[(rate, recorded)].append(measure(rate, recorded, env, Path(workdir) / f"bag-{k}", args.free))
     print(f"CPU µs per step inside the steady window, median of {args.rounds} interleaved rounds "
-          f"(paper68, control 1 kHz, {os.cpu_count()} cores)")
+          f"(paper68, control 1 kHz, {'lockstep' if args.free is None else f'free at x {args.free:g}'}, "
+          f"{os.cpu_count()} cores)")
     result = {}
     for (rate, recorded), runs in rows.items():
         roles = sorted({role for run in runs for role in run["cpu_us_per_step"]})

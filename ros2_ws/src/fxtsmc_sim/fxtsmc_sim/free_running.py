@@ -5,7 +5,9 @@ computed ⌊(w − w₀)·F·f⌋ physics steps (F the real-time factor, f the p
 computed once its end is due and a state is published once its sim time has come. It advances at
 every control tick (catching up in whole steps when the tick is late) and whenever a command
 arrives (so a command that arrives L wall seconds after its state acts from the physics step
-⌊L·F·f⌋ after it: the delay study's d, fxtsmc_tools.delay_study).
+⌊L·F·f⌋ after it: the delay study's d, fxtsmc_tools.delay_study). The answer to the newest state
+is the period's one command, so the node then computes the rest of the period at once: the next
+state is ready when it is due, and the tick only publishes it.
 
 `RealTimePace` says how many steps are due; `FreeRunStats` judges each command (the newest wins;
 one answering a state older than the watchdog timeout is never applied) and keeps what the plant

@@ -17,7 +17,9 @@ mode "free": after the same handshake, physics paced by the wall clock at `real_
   (sim s per wall s; fxtsmc_sim.free_running): at every control tick of a steady wall-clock timer,
   and whenever a command arrives, the plant computes the physics steps due by then (catching up in
   whole steps when a tick is late) and publishes each state as its time comes. The newest command
-  is held (zero-order hold) from the step due when it arrived; a command answering an older state
+  is held (zero-order hold) from the step due when it arrived; the answer to the newest state then
+  has the rest of its period computed at once, so that the next state goes out as soon as it is due
+  (a further command in that period acts from the next state on); a command answering an older state
   than the one applied, or a state published longer ago than `watchdog_timeout_s` (wall), is
   never applied; torque is zeroed when no command came for that long, and commands that come back
   are applied again. It runs until stopped unless `duration_s` is given.
@@ -132,6 +134,8 @@ class PlantNode(Node):
         self._free = FreeRunStats(self._substeps, self._control_period_wall_s(), self._watchdog_timeout_s)
         self._tick_timer = None
         self._pace_resets = 0
+        self._published_step = 0  # the physics step of the state published last
+        self._pending_command = None  # (τ, stamp answered): free mode, held from the next state on
         self._status_at = (time.monotonic(), 0.0)  # (wall, sim s) at the last status
         self._steady = WallClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(HANDSHAKE_PERIOD_S, self._on_handshake_timer)
@@ -162,7 +166,7 @@ class PlantNode(Node):
         self._state_pub.publish(wire.joint_state_bytes(
             self._plant.joint_names, state.q, state.q_dot, self._plant.applied_torque, t_ns))
         self._waiting_ns, self._published_at = t_ns, time.monotonic()
-        k = self._plant.step_count
+        k = self._published_step = self._plant.step_count
         if self._pace is not None:
             self._free.state_published(t_ns, k, self._published_at, self._pace.due_at_s(k))
         due = k >= self._next_tick
@@ -222,13 +226,25 @@ class PlantNode(Node):
                 f"{MAX_BEHIND_S:g} s behind real time x {self._real_time_factor:g}: the pace re-anchored at "
                 f"t = {self._plant.time:.3f} s ({self._pace_resets} times so far)", throttle_duration_sec=WARN_PERIOD_S)
         due = self._pace.due_steps(now)
-        while self._plant.step_count < due and not self._done:
-            self._step()
-            if self._plant.step_count % self._substeps == 0:
-                self._done = self._at_horizon()
-                self._publish_state()
+        while not self._done:
+            next_state = self._published_step + self._substeps
+            while self._plant.step_count < min(due, next_state):
+                self._step()
+            if due < next_state:
+                break
+            self._done = self._at_horizon()
+            self._publish_state()  # computed now, or ahead by _on_free_command
+            if self._pending_command is not None:
+                (tau, answers_ns), self._pending_command = self._pending_command, None
+                self._hold(tau, answers_ns)
         if self._done:
             self._stop_free_run()
+
+    def _hold(self, tau: np.ndarray, answers_ns: int | None) -> None:
+        """Free mode: τ held from the next physics step computed."""
+        self._plant.set_torque(tau)
+        if answers_ns is not None:
+            self._free.took_effect(answers_ns, self._plant.step_count)
 
     def _stop_free_run(self) -> None:
         self._tick_timer.cancel()
@@ -289,7 +305,10 @@ class PlantNode(Node):
 
     def _on_free_command(self, raw: bytes) -> None:
         """Free mode: physics up to now with the torque held so far, then the command judged
-        (FreeRunStats.judge_command) and, if applied, held from the next step."""
+        (FreeRunStats.judge_command) and, if applied, held from the next step. The answer to the
+        newest state is the period's one command: the rest of the period's steps are computed at
+        once (the next state then goes out as soon as it is due, with no physics left to do); a
+        command that comes after that acts from the next state on."""
         if self._pace is None or self._done:
             return  # not started, or stopped
         tau, answers_ns = self._read_command(raw)
@@ -299,10 +318,15 @@ class PlantNode(Node):
         self._advance(now)
         verdict = self._free.judge_command(answers_ns, now)
         if verdict == APPLIED:
-            self._plant.set_torque(tau)
             self._last_command_at = now
-            if answers_ns is not None:
-                self._free.took_effect(answers_ns, self._plant.step_count)
+            next_state = self._published_step + self._substeps
+            if self._plant.step_count == next_state:  # the period's steps are computed already
+                self._pending_command = (tau, answers_ns)
+                return
+            self._hold(tau, answers_ns)
+            if answers_ns == self._waiting_ns:
+                while self._plant.step_count < next_state:
+                    self._step()
         elif verdict == STALE:
             self.get_logger().warning(
                 f"command answering t = {answers_ns / 1e9:.6f} s not applied: its state was published more than "
@@ -370,6 +394,7 @@ class PlantNode(Node):
         self._epoch_acknowledged()
         if self._pace is not None:  # free mode: the new run's pace starts now
             self._free.new_run()
+            self._pending_command = None
             self._pace.anchor(time.monotonic(), 0)
             if was_done:
                 self._tick_timer.reset()
