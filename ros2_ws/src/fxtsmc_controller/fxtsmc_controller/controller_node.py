@@ -21,11 +21,25 @@ was lost: the command sent for it goes out again, byte for byte, without running
 may hold state) and without diagnostics (`commands` counts it: commands sent, not states
 answered). A new epoch (the plant was reset) starts a new run: no stamp answered, no command
 kept, no pending state or reference, the law afresh.
+
+Status: every interface.STATUS_PERIOD_S of wall time (a steady-clock timer) a
+diagnostic_msgs/DiagnosticArray on /diagnostics, which `ros2 topic echo /diagnostics` shows at a
+human rate: the sim time `t` of the last state answered, `rms_e_rad` (per joint over the last
+second of sim time, error_window.ErrorWindow), `k`, the law, its switching, the gains in force
+(under their parameter names), `theorem_ok`, the counters and `commands_per_s` (wall, over the
+last status period). It comes from the start: until the first state of a run is answered, `t`,
+`rms_e_rad` and `k` read "none". WARN when the gains are outside Theorem 1 or a refusal counter
+(REFUSAL_COUNTERS) rose since the last status, the message saying which; else OK. A control step
+only adds its e to the window; the status is built in the timer.
 """
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
@@ -33,6 +47,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
+from fxtsmc_controller.error_window import ErrorWindow
 from fxtsmc_controller.gains import Gains, theorem_violations
 from fxtsmc_controller.laws import law_for_robot
 from fxtsmc_controller.parameters import (
@@ -48,6 +63,7 @@ from fxtsmc_msgs_py.parameter_table import ParameterError, declare_table, intege
 from fxtsmc_msgs_py.reset_epoch import stamp_rule_following_the_plant
 
 WARN_PERIOD_S = 2.0
+REFUSAL_COUNTERS = ("bad_joint_states", "bad_references", "unreferenced_states")  # a rise makes the status WARN
 
 
 class ControllerNode(Node):
@@ -82,8 +98,11 @@ class ControllerNode(Node):
                               gain_updates=0)
         self._pending_state = None  # the newest state not answered yet, waiting for its reference
         self._references = ReferencePoints()
-        self._answered = None  # (state, command bytes) last answered: sent again when republished
+        self._answered = None  # (state, command bytes, k) last answered: the command sent again when republished
         self._repeats = 0
+        self._error_window = ErrorWindow(gains.n_joints, law[1].period_s)  # e over the last second, for the status
+        self._status_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_status = (self._status_clock.now().nanoseconds, dict(self._counters))  # (wall ns, counters)
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # publishers
@@ -91,10 +110,13 @@ class ControllerNode(Node):
             Float64MultiArray, fx.TOPIC_COMMANDS, fx.PUBLISHER_QOS)
         self._diagnostics_pub = self.create_publisher(
             Float64MultiArray, fx.TOPIC_DIAGNOSTICS, fx.PUBLISHER_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, fx.TOPIC_STATUS, fx.STATUS_QOS)
         # subscriptions
         self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS, raw=True)
         self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS, raw=True)
         self._stamps = stamp_rule_following_the_plant(self)  # over the states answered
+        # timers
+        self.create_timer(fx.STATUS_PERIOD_S, self._on_status_timer, clock=self._status_clock)
 
     def _build_law(self, gains, limit, law_choice):
         """The law for this node's joints (laws.law_for_robot: the exact model of a comparison
@@ -138,6 +160,7 @@ class ControllerNode(Node):
         """The plant was reset (StampRule NEW_RUN): nothing of the last run is kept."""
         self._answered, self._pending_state = None, None
         self._references.clear()
+        self._error_window.clear()
         self._law = self._build_law(self._gains, self._torque_limit, self._law_choice)  # any memory afresh
         self.get_logger().info(f"new run (reset epoch {self._stamps.run_epoch}) from t = {t_ns / 1e9:.9f} s")
 
@@ -171,7 +194,7 @@ class ControllerNode(Node):
 
     def _answer_again(self, state) -> None:
         """The state last answered, republished: its command again, the same bytes."""
-        answered, command = self._answered
+        answered, command, _ = self._answered
         if not (np.array_equal(state.q, answered.q) and np.array_equal(state.q_dot, answered.q_dot)):
             self._refuse_state(f"stamp {state.t_ns / 1e9:.9f} s is the last one answered, but its positions or "
                                "velocities differ (a republished state is the same state)")
@@ -231,6 +254,8 @@ class ControllerNode(Node):
             (self._gains, self._torque_limit, self._theorem_ok, self._law_choice, self._law), self._next = (
                 self._next, None)
             self._counters["gain_updates"] += 1
+            if self._law_choice[1].period_s != self._error_window.period_s:  # bins of the new control period
+                self._error_window = ErrorWindow(self._gains.n_joints, self._law_choice[1].period_s)
         try:
             terms = self._law(state.q, state.q_dot, (reference.q_d, reference.q_dot_d, reference.q_ddot_d))
         except ValueError as error:  # a comparison law given a reference without accelerations
@@ -243,8 +268,9 @@ class ControllerNode(Node):
             return
         command = wire.command_bytes(terms.tau, answers_ns=state.t_ns)
         self._command_pub.publish(command)
-        self._answered = (state, command)
+        self._answered = (state, command, terms.k)
         self._stamps.handled(state.t_ns)
+        self._error_window.add(state.t_ns, terms.e)
         self._references.drop_before(state.t_ns)
         self._counters["commands"] += 1
         self._diagnostics_pub.publish(wire.diagnostics_bytes(
@@ -252,6 +278,34 @@ class ControllerNode(Node):
             theorem_ok=float(self._theorem_ok), law=self._law_choice[0], switching=self._law_choice[1].variant,
             **self._counters,
         ))
+
+    def _on_status_timer(self) -> None:
+        """The status on /diagnostics: WARN when the gains are outside Theorem 1 or a refusal
+        counter rose since the last status, else OK."""
+        now_ns = self._status_clock.now().nanoseconds
+        (last_ns, last_counters), counters = self._last_status, dict(self._counters)
+        self._last_status = (now_ns, counters)
+        law, switching = self._law_choice[0], self._law_choice[1].variant
+        outside = [violation.split(":")[0] for violation in theorem_violations(self._gains)]  # the gains' names
+        warnings = [f"outside Theorem 1: {', '.join(outside)}"] if outside else []
+        warnings += [f"{name} +{counters[name] - last_counters[name]}" for name in REFUSAL_COUNTERS
+                     if counters[name] > last_counters[name]]
+        rms = self._error_window.rms()
+        if self._answered is None:  # no state answered in this run yet
+            t = k = "none"
+            summary = f"no state answered yet, {law} {switching}"
+        else:
+            t, k = self._answered[0].t_ns / 1e9, self._answered[2]
+            rms_text = "none" if rms is None else f"{rms.max():.2g} rad (max joint)"
+            summary = f"rms e {rms_text} over {self._error_window.window_s:g} s, k {k:.3g}, {law} {switching}"
+        values = {"t": t, "rms_e_rad": "none" if rms is None else rms, "joints": self._joints, "k": k,
+                  "law": law, "switching": switching, **self._gains.as_dict(), "torque_limit": self._torque_limit,
+                  "theorem_ok": str(not outside).lower(), **counters,
+                  "commands_per_s": round((counters["commands"] - last_counters["commands"]) * 1e9
+                                          / max(now_ns - last_ns, 1), 1)}
+        level = fx.STATUS_WARN if warnings else fx.STATUS_OK
+        self._status_pub.publish(
+            fx.status_array(self.NODE_NAME, level, "; ".join([*warnings, summary]), values, time.time_ns()))
 
 
 def main(args=None) -> None:
