@@ -44,13 +44,14 @@ included), the latter being what a user waits for.
     window), with the drop count, on the recorded 1 kHz / 1 kHz run of
     (c); then minutes of that traffic (benchmarks/traffic.py, sped up) with the recorder's
     memory as the bag grows and the report's peak memory on that bag against a small one.
-(i) Free-running at real time (issue 17): `fxtsmc bringup --mode free --real-time-factor 1` for
-    FREE_S of paper68, control 1 kHz, physics 10 kHz, recorded, composed and separate in
-    interleaved rounds: the plant's own figures (real-time factor achieved, late ticks and the
-    latest, late commands, watchdog trips, command latency p50/p99/p99.9/max) against the
-    targets, the latency against the delay study's budget, and the position RMSE over [2, 10] s
-    and the settling time against the lockstep run's of (c). The composed run of the last round
-    is kept as free_run.json (the delay study's `--jitter` file).
+(i) Free-running (issue 17): `fxtsmc bringup --mode free --real-time-factor F` for FREE_S of
+    paper68, control 1 kHz, physics 10 kHz, recorded, at real time composed and separate and at
+    half real time composed, in interleaved rounds with the machine's floor (an empty Python
+    loop sleeping to 1 kHz deadlines): the plant's own figures (real-time factor achieved, late
+    ticks and the latest, late commands, watchdog trips, command latency p50/p99/p99.9/max)
+    against the targets, the latency against the delay study's budget, and the position RMSE
+    over [2, 10] s and the settling time against the lockstep run's of (c). The composed run at
+    real time of the last round is kept as free_run.json (the delay study's `--jitter` file).
 Printed in the order a, b, e, c, e, f, g, h, d, i. Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
 with the built packages on the path (`source env.sh`). Fewer rounds for a quick look:
 FXTSMC_BENCH_ROUNDS (a, b, e; 5), FXTSMC_BENCH_GRAPH_ROUNDS (c, e, f, g, h; 3),
@@ -508,40 +509,64 @@ def _graph_section(env: dict, workdir: Path, in_process: dict) -> dict:
 
 FREE_S = 20.0  # sim seconds of a free run (the issue's 20 s)
 FREE_ROUNDS = int(os.environ.get("FXTSMC_BENCH_FREE_ROUNDS", "3"))
+# name -> (a process per node, real-time factor): the issue's configuration in both layouts, and
+# half real time, where the composed graph has two milliseconds of wall time per control step
+FREE_RUNS = {"composed x1": (False, 1.0), "separate x1": (True, 1.0), "composed x0.5": (False, 0.5)}
 FREE_TARGETS = {"real_time_factor": 0.99, "late_ticks": 0.001, "max_tick_lateness_s": 0.005, "late_commands": 0.01,
                 "watchdog_trips": 0, "rmse_ratio": 3.0, "settling_time_s": 1.0}
 # The delay study (docs/delay.md, paper68 at 1 kHz / 10 kHz): the paper's law, explicit, keeps its
 # RMSE within 3x of lockstep's up to 7 physics steps (0.7 ms) of command delay, within 1e-3 rad up to
 # 15 (1.5 ms).
 DELAY_BUDGET_S = {"rmse within 3x of lockstep": 7e-4, "tracking within 1e-3 rad": 1.5e-3}
+FLOOR_TICKS = 20_000
+
+
+def _tick_floor() -> dict:
+    """The machine's own floor for a 1 kHz loop in Python: an empty loop sleeping to absolute
+    deadlines (time.sleep, clock_nanosleep), how late each wake is."""
+    late = np.empty(FLOOR_TICKS)
+    start = time.monotonic() + 0.01
+    for k in range(FLOOR_TICKS):
+        due = start + k * 1e-3
+        if (pause := due - time.monotonic()) > 0:
+            time.sleep(pause)
+        late[k] = time.monotonic() - due
+    return {"ticks": FLOOR_TICKS, "late_ticks": float(np.mean(late > 1e-3)), "max_lateness_s": float(late.max()),
+            **{f"lateness_{name}_s": float(np.percentile(late, q)) for name, q in (("p50", 50), ("p99", 99),
+                                                                                    ("p999", 99.9))}}
 
 
 def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
-    """FREE_ROUNDS interleaved rounds of the free run, composed and separate; every run's figures,
-    their medians, and the targets (see the module's (i))."""
+    """FREE_ROUNDS interleaved rounds of every FREE_RUNS run and of the tick floor; every run's
+    figures, their medians, and the targets (see the module's (i))."""
     from bringup_command import bringup_argv, run_bringup_command
 
     keys = ("real_time_factor", "late_ticks", "max_tick_lateness_s", "late_commands", "watchdog_trips")
-    runs = {layout: [] for layout in LAYOUTS}
+    runs, floors = {name: [] for name in FREE_RUNS}, []
+    names = list(FREE_RUNS)
     for k in range(FREE_ROUNDS):
-        for layout in (list(LAYOUTS) if k % 2 == 0 else list(LAYOUTS)[::-1]):
-            bag_dir = workdir / f"free-{layout}-{k}"
-            run = run_bringup_command(bringup_argv("paper68", CONTROL_RATE_HZ, 10000.0, FREE_S, bag_dir,
-                                                   layout == "separate", real_time_factor=1.0), env)
+        floors.append(_tick_floor())
+        for name in names[k % len(names):] + names[:k % len(names)]:
+            separate, factor = FREE_RUNS[name]
+            bag_dir = workdir / f"free-{name.replace(' ', '_')}-{k}"
+            run = run_bringup_command(bringup_argv("paper68", CONTROL_RATE_HZ, 10000.0, FREE_S, bag_dir, separate,
+                                                   real_time_factor=factor), env)
             shutil.rmtree(bag_dir, ignore_errors=True)
             run.pop("startup_phases", None)
-            runs[layout].append(run)
-            if layout == "composed":
+            runs[name].append(run)
+            if name == "composed x1":
                 Path("free_run.json").write_text(json.dumps(run, indent=2) + "\n")
             latency = run["command_latency_s"]
-            print(f"    round {k + 1}/{FREE_ROUNDS} {layout:9s} real time x {run['real_time_factor']:.4f}, late ticks "
+            print(f"    round {k + 1}/{FREE_ROUNDS} {name:14s} real time x {run['real_time_factor']:.4f}, late ticks "
                   f"{run['late_ticks']:.3%} (latest {run['max_tick_lateness_s'] * 1e3:.1f} ms), late commands "
                   f"{run['late_commands']:.2%}, latency p50 {latency['p50'] * 1e3:.2f} p99 {latency['p99'] * 1e3:.2f} "
                   f"p99.9 {latency['p999'] * 1e3:.2f} max {latency['max'] * 1e3:.2f} ms", flush=True)
     section = {"lockstep": {"rmse_position_rad": lockstep["rmse_position_rad"],
                             "settling_time_s": lockstep["settling_time_s"]},
-               "targets": FREE_TARGETS, "delay_budget_s": DELAY_BUDGET_S}
-    for layout, rows in runs.items():
+               "targets": FREE_TARGETS, "delay_budget_s": DELAY_BUDGET_S,
+               "tick_floor": {"median": {key: statistics.median(f[key] for f in floors) for key in floors[0]},
+                              "rounds": floors}, "runs": {}}
+    for name, rows in runs.items():
         median = {key: statistics.median(row[key] for row in rows) for key in keys}
         median["command_latency_s"] = {q: statistics.median(row["command_latency_s"][q] for row in rows)
                                        for q in ("p50", "p99", "p999", "max")}
@@ -550,23 +575,27 @@ def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
         settling = [row["settling_time_s"] for row in rows]
         median["settling_time_s"] = None if None in settling else statistics.median(settling)
         median["rmse_ratio"] = max(f / l for f, l in zip(median["rmse_position_rad"], lockstep["rmse_position_rad"]))
-        section[layout] = {"median": median, "runs": rows}
+        section["runs"][name] = {"median": median, "runs": rows}
     return section
 
 
 def _print_free(section: dict) -> None:
     t = section["targets"]
-    print(f"(i) free-running at real time x 1, `fxtsmc bringup --mode free --real-time-factor 1 --json`, {FREE_S:g} s "
-          f"of paper68 recorded, control {CONTROL_RATE_HZ:g} Hz, physics 10 kHz, median of {FREE_ROUNDS} interleaved "
-          "rounds")
+    print(f"(i) free-running, `fxtsmc bringup --mode free --real-time-factor F --json`, {FREE_S:g} s of paper68 "
+          f"recorded, control {CONTROL_RATE_HZ:g} Hz, physics 10 kHz, median of {FREE_ROUNDS} interleaved rounds")
+    floor = section["tick_floor"]["median"]
+    print(f"  the machine's floor, an empty Python loop sleeping to 1 kHz deadlines ({floor['ticks']} ticks): late "
+          f"p50 {floor['lateness_p50_s'] * 1e6:.0f} µs, p99 {floor['lateness_p99_s'] * 1e6:.0f} µs, p99.9 "
+          f"{floor['lateness_p999_s'] * 1e6:.0f} µs, max {floor['max_lateness_s'] * 1e3:.1f} ms; ticks more than "
+          f"1 ms late {floor['late_ticks']:.3%}")
     budget = ", ".join(f"{what} {s * 1e3:.1f} ms" for what, s in section["delay_budget_s"].items())
     lockstep = section["lockstep"]
-    for layout in LAYOUTS:
-        m = section[layout]["median"]
+    for name, run in section["runs"].items():
+        m = run["median"]
         latency = {q: v * 1e3 for q, v in m["command_latency_s"].items()}
-        print(f"  {layout}:")
-        print(f"    real-time factor {m['real_time_factor']:.4f} (target ≥ {t['real_time_factor']}: "
-              f"{_target(m['real_time_factor'] >= t['real_time_factor'], f'{t['real_time_factor'] - m['real_time_factor']:.4f} short')})")
+        print(f"  {name}:")
+        print(f"    real-time factor {m['real_time_factor']:.4f} of {FREE_RUNS[name][1]:g} (target ≥ "
+              f"{t['real_time_factor']} of it: {_target(m['real_time_factor'] >= t['real_time_factor'] * FREE_RUNS[name][1], 'short')})")
         print(f"    late ticks {m['late_ticks']:.3%} (target ≤ {t['late_ticks']:.1%}: "
               f"{_target(m['late_ticks'] <= t['late_ticks'], f'x{m['late_ticks'] / t['late_ticks']:.1f}')}); "
               f"the latest {m['max_tick_lateness_s'] * 1e3:.1f} ms (target ≤ {t['max_tick_lateness_s'] * 1e3:g} ms: "
@@ -577,7 +606,7 @@ def _print_free(section: dict) -> None:
         print(f"    command latency p50 {latency['p50']:.3f} ms, p99 {latency['p99']:.3f}, p99.9 {latency['p999']:.3f}, "
               f"max {latency['max']:.3f} ms; the delay study's budget: {budget}")
         settling = m["settling_time_s"]
-        print(f"    position RMSE over [2, 10] s " + ", ".join(f"{x:.2e}" for x in m["rmse_position_rad"])
+        print("    position RMSE over [2, 10] s " + ", ".join(f"{x:.2e}" for x in m["rmse_position_rad"])
               + " rad against lockstep's " + ", ".join(f"{x:.2e}" for x in lockstep["rmse_position_rad"])
               + f": x{m['rmse_ratio']:.2f} at most (target ≤ {t['rmse_ratio']:g}: "
               f"{_target(m['rmse_ratio'] <= t['rmse_ratio'], f'x{m['rmse_ratio'] / t['rmse_ratio']:.2f}')}); settling "
@@ -648,7 +677,7 @@ def main() -> int:
         _print_graph(result)
         recorder = result["recorder"] = _recorder_section(env, result["graph"]["runs"]["1k/1k rec"]["last_run"])
         _save(result)
-        print(f"free runs: {FREE_ROUNDS} rounds, composed and separate", flush=True)
+        print(f"free runs: {FREE_ROUNDS} rounds of {', '.join(FREE_RUNS)}", flush=True)
         result["free"] = _free_section(env, workdir, result["graph"]["runs"][DEMO_RUN]["last_run"])
     finally:
         shutil.rmtree(workdir, ignore_errors=True)

@@ -488,7 +488,8 @@ def test_plant_refuses_bad_commands_and_resets(probe, ros_env, tmp_path):
 
 
 def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, ros_env, tmp_path):
-    """Held while commands are fresh, zeroed once none came for watchdog_timeout_s. The zeroing
+    """Held while commands are fresh, zeroed once none came for watchdog_timeout_s, held again
+    when commands come back; a command answering a state older than that is never applied. The zeroing
     is timed against the probe's own send time of the command: the plant takes it after it was
     sent and publishes the zeroed state after it zeroed, so the gap is a lower bound on any
     machine."""
@@ -513,6 +514,14 @@ def test_free_running_plant_holds_commands_and_its_watchdog_zeroes_them(probe, r
         assert zeroed_at - sent_at > watchdog_s  # held (zero-order hold) for the watchdog's time, then zeroed
         stamps = [fx.ns_from_stamp(m.header.stamp) for _, m in states]
         assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)  # sim time advances
+        # A command answering a state published more than watchdog_s ago is never applied ...
+        old_ns = fx.ns_from_stamp(states[first_held][1].header.stamp)
+        command_pub.publish(fx.command_msg([4.0, 5.0, 6.0], answers_ns=old_ns))
+        wait_for_log(executor, tmp_path / "plant_node.log", "not applied: its state was published more than")
+        assert all(list(m.effort) != [4.0, 5.0, 6.0] for _, m in states)
+        # ... and the run recovers when commands come back: held again.
+        command_pub.publish(Float64MultiArray(data=[1.5, 2.5, 3.5]))
+        assert spin_until(executor, lambda: list(states[-1][1].effort) == [1.5, 2.5, 3.5], DEADLINE_S)
     finally:
         stop([process])
     log = (tmp_path / "plant_node.log").read_text()

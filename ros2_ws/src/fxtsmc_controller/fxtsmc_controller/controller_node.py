@@ -3,7 +3,8 @@
 For each joint state it evaluates the reference at the state's own time (reference_points:
 the point itself at a point's time, JointTrajectoryController's Hermite segment between two
 points), computes the law once and publishes exactly one command (labelled with the stamp it
-answers) and one diagnostics message. A state later than every reference point waits for the
+answers) and one diagnostics message (at its next wake, a guard condition's: off the path from
+state to command). A state later than every reference point waits for the
 next window (in lockstep the plant waits with it); a state that no reference covers (before
 the first point held, or replaced by a newer state while it waited) gets no command and is
 counted (`unreferenced_states` in the diagnostics) and warned about. Its time comes from the
@@ -108,6 +109,8 @@ class ControllerNode(Node):
         # publishers
         self._command_pub = self.create_publisher(
             Float64MultiArray, fx.TOPIC_COMMANDS, fx.PUBLISHER_QOS)
+        self._diagnostics_due = []  # (t_ns, terms, theorem_ok, law, switching, counters) not published yet
+        self._diagnostics_guard = self.create_guard_condition(self._publish_diagnostics)
         self._diagnostics_pub = self.create_publisher(
             Float64MultiArray, fx.TOPIC_DIAGNOSTICS, fx.PUBLISHER_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, fx.TOPIC_STATUS, fx.STATUS_QOS)
@@ -162,6 +165,7 @@ class ControllerNode(Node):
 
     def _new_run(self, t_ns: int) -> None:
         """The plant was reset (StampRule NEW_RUN): nothing of the last run is kept."""
+        self._publish_diagnostics()  # the last run's, before the new run's
         self._answered, self._pending_state = None, None
         self._references.clear()
         self._error_window.clear()
@@ -246,6 +250,7 @@ class ControllerNode(Node):
         state = self._pending_state
         if state is None:
             return
+        self._publish_diagnostics()  # any still due, before this step's
         reference = self._references.at(state.t_ns)
         if reference is None:
             first = self._references.first_ns
@@ -277,11 +282,19 @@ class ControllerNode(Node):
         self._error_window.add(state.t_ns, terms.e)
         self._references.drop_before(state.t_ns)
         self._counters["commands"] += 1
-        self._diagnostics_pub.publish(wire.diagnostics_bytes(
-            t=state.t_ns / 1e9, e=terms.e, e_dot=terms.e_dot, s=terms.s, tau=terms.tau, k=terms.k,
-            theorem_ok=float(self._theorem_ok), law=self._law_choice[0], switching=self._law_choice[1].variant,
-            **self._counters,
-        ))
+        # The diagnostics after the command is on its way: a guard condition publishes them at the
+        # next wake (composed with the plant, after the plant has taken the command).
+        self._diagnostics_due.append((state.t_ns, terms, float(self._theorem_ok), self._law_choice[0],
+                                      self._law_choice[1].variant, dict(self._counters)))
+        self._diagnostics_guard.trigger()
+
+    def _publish_diagnostics(self) -> None:
+        """The diagnostics of the steps answered since the last call, in order."""
+        due, self._diagnostics_due = self._diagnostics_due, []
+        for t_ns, terms, theorem_ok, law, switching, counters in due:
+            self._diagnostics_pub.publish(wire.diagnostics_bytes(
+                t=t_ns / 1e9, e=terms.e, e_dot=terms.e_dot, s=terms.s, tau=terms.tau, k=terms.k,
+                theorem_ok=theorem_ok, law=law, switching=switching, **counters))
 
     def _on_status_timer(self) -> None:
         """The status on /diagnostics: WARN when the gains are outside Theorem 1 or a refusal

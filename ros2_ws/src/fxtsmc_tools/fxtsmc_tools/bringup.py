@@ -24,6 +24,7 @@ FAILED_NODE_EXIT = 3  # a node died, the recorder failed, or the run stalled
 INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
 STALL_TIMEOUT_S = 60.0  # wall seconds without a new diagnostics message
 FREE_STOP_GRACE_S = 1.0  # wall; free mode: how long after the plant stopped its last answer may come
+WATCHER_NICE = 10  # free mode: the recorder and this monitor yield the CPU to the nodes (lockstep waits for them)
 CHECK_PERIOD_S = 0.1  # wall; how often the run loop looks at the processes and the progress
 POLL_PERIOD_S = 0.01  # wall; how often start-up looks at the graph
 
@@ -299,14 +300,17 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
     group = ProcessGroup(env)
     recorder_log = None if plan.bag_dir is None else tempfile.TemporaryFile()  # into the bag folder at the end
     try:
+        watcher_nice = WATCHER_NICE if plan.mode == "free" else 0
         if plan.bag_dir is not None:
             group.start("recorder", gated(recorder_command(plan.bag_dir), RECORDER_PRELOAD), stdin=subprocess.PIPE,
-                        stdout=recorder_log, stderr=recorder_log)
+                        stdout=recorder_log, stderr=recorder_log, nice=watcher_nice)
         nodes_file = tempfile.NamedTemporaryFile("w", prefix="fxtsmc-nodes-", suffix=".yaml")
         nodes_file.write(nodes_params_yaml(plan))
         nodes_file.flush()
         for name, argv in node_commands(plan, params_file_for(plan.scenario), Path(nodes_file.name)):
             group.start(name, gated(argv), stdin=subprocess.PIPE)
+        if watcher_nice:
+            os.nice(watcher_nice)  # before rclpy starts this process's DDS threads: they inherit it
         startup.end("processes started")
         import rclpy
         from rclpy.executors import ExternalShutdownException

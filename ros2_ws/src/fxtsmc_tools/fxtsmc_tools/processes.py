@@ -9,6 +9,7 @@ Stopping is SIGINT (rclpy shuts down cleanly), then SIGTERM, then SIGKILL.
 from __future__ import annotations
 
 import ctypes
+import os
 import signal
 import subprocess
 import time
@@ -39,10 +40,18 @@ class ProcessGroup:
         self.env = env
         self.children: list[Child] = []
 
-    def start(self, name: str, argv: list[str], **popen_kwargs) -> Child:
+    def start(self, name: str, argv: list[str], *, nice: int = 0, **popen_kwargs) -> Child:
+        """Start `argv` as child `name`; `nice` > 0 lowers its CPU priority by that much (every
+        thread it starts inherits it; an unprivileged process may always lower its own)."""
         popen_kwargs.setdefault("stdin", subprocess.DEVNULL)
+
+        def before_exec() -> None:
+            _die_with_parent()
+            if nice:
+                os.nice(nice)
+
         process = subprocess.Popen(
-            argv, env=self.env, start_new_session=True, preexec_fn=_die_with_parent, **popen_kwargs,
+            argv, env=self.env, start_new_session=True, preexec_fn=before_exec, **popen_kwargs,
         )
         child = Child(name, process)
         self.children.append(child)
