@@ -509,9 +509,11 @@ def _graph_section(env: dict, workdir: Path, in_process: dict) -> dict:
 
 FREE_S = 20.0  # sim seconds of a free run (the issue's 20 s)
 FREE_ROUNDS = int(os.environ.get("FXTSMC_BENCH_FREE_ROUNDS", "3"))
-# name -> (a process per node, real-time factor): the issue's configuration in both layouts, and
-# half real time, where the composed graph has two milliseconds of wall time per control step
-FREE_RUNS = {"composed x1": (False, 1.0), "separate x1": (True, 1.0), "composed x0.5": (False, 0.5)}
+# name -> (a process per node, real-time factor, switching): the issue's configuration in both
+# layouts; half real time, where the composed graph has two milliseconds of wall time per control
+# step; and real time with the implicit variant, which the delay study finds insensitive to delay
+FREE_RUNS = {"composed x1": (False, 1.0, "explicit"), "separate x1": (True, 1.0, "explicit"),
+             "composed x0.5": (False, 0.5, "explicit"), "composed x1 implicit": (False, 1.0, "implicit")}
 FREE_TARGETS = {"real_time_factor": 0.99, "late_ticks": 0.001, "max_tick_lateness_s": 0.005, "late_commands": 0.01,
                 "watchdog_trips": 0, "rmse_ratio": 3.0, "settling_time_s": 1.0}
 # The delay study (docs/delay.md, paper68 at 1 kHz / 10 kHz): the paper's law, explicit, keeps its
@@ -536,21 +538,36 @@ def _tick_floor() -> dict:
                                                                                     ("p999", 99.9))}}
 
 
-def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
-    """FREE_ROUNDS interleaved rounds of every FREE_RUNS run and of the tick floor; every run's
-    figures, their medians, and the targets (see the module's (i))."""
+def _lockstep_reference(env: dict, workdir: Path, switching: str) -> dict:
+    """The lockstep run (the demo's: 10 s recorded, 1 kHz / 10 kHz) of the paper's law sampled as
+    `switching` says: the RMSE a free run is compared with."""
     from bringup_command import bringup_argv, run_bringup_command
 
+    bag_dir = workdir / f"lockstep-{switching}"
+    run = run_bringup_command(bringup_argv("paper68", CONTROL_RATE_HZ, 10000.0, GRAPH_S, bag_dir,
+                                           switching=switching), env)
+    shutil.rmtree(bag_dir, ignore_errors=True)
+    return run
+
+
+def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
+    """FREE_ROUNDS interleaved rounds of every FREE_RUNS run and of the tick floor; every run's
+    figures, their medians, and the targets (see the module's (i)). `lockstep`: {switching: the
+    lockstep run of that variant}; the variants missing are run here."""
+    from bringup_command import bringup_argv, run_bringup_command
+
+    for switching in {row[2] for row in FREE_RUNS.values()} - set(lockstep):
+        lockstep[switching] = _lockstep_reference(env, workdir, switching)
     keys = ("real_time_factor", "late_ticks", "max_tick_lateness_s", "late_commands", "watchdog_trips")
     runs, floors = {name: [] for name in FREE_RUNS}, []
     names = list(FREE_RUNS)
     for k in range(FREE_ROUNDS):
         floors.append(_tick_floor())
         for name in names[k % len(names):] + names[:k % len(names)]:
-            separate, factor = FREE_RUNS[name]
+            separate, factor, switching = FREE_RUNS[name]
             bag_dir = workdir / f"free-{name.replace(' ', '_')}-{k}"
             run = run_bringup_command(bringup_argv("paper68", CONTROL_RATE_HZ, 10000.0, FREE_S, bag_dir, separate,
-                                                   real_time_factor=factor), env)
+                                                   real_time_factor=factor, switching=switching), env)
             shutil.rmtree(bag_dir, ignore_errors=True)
             run.pop("startup_phases", None)
             runs[name].append(run)
@@ -561,8 +578,8 @@ def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
                   f"{run['late_ticks']:.3%} (latest {run['max_tick_lateness_s'] * 1e3:.1f} ms), late commands "
                   f"{run['late_commands']:.2%}, latency p50 {latency['p50'] * 1e3:.2f} p99 {latency['p99'] * 1e3:.2f} "
                   f"p99.9 {latency['p999'] * 1e3:.2f} max {latency['max'] * 1e3:.2f} ms", flush=True)
-    section = {"lockstep": {"rmse_position_rad": lockstep["rmse_position_rad"],
-                            "settling_time_s": lockstep["settling_time_s"]},
+    section = {"lockstep": {switching: {"rmse_position_rad": run["rmse_position_rad"],
+                                        "settling_time_s": run["settling_time_s"]} for switching, run in lockstep.items()},
                "targets": FREE_TARGETS, "delay_budget_s": DELAY_BUDGET_S,
                "tick_floor": {"median": {key: statistics.median(f[key] for f in floors) for key in floors[0]},
                               "rounds": floors}, "runs": {}}
@@ -574,7 +591,8 @@ def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
                                        for i in range(len(rows[0]["rmse_position_rad"]))]
         settling = [row["settling_time_s"] for row in rows]
         median["settling_time_s"] = None if None in settling else statistics.median(settling)
-        median["rmse_ratio"] = max(f / l for f, l in zip(median["rmse_position_rad"], lockstep["rmse_position_rad"]))
+        reference = lockstep[FREE_RUNS[name][2]]["rmse_position_rad"]
+        median["rmse_ratio"] = max(f / l for f, l in zip(median["rmse_position_rad"], reference))
         section["runs"][name] = {"median": median, "runs": rows}
     return section
 
@@ -589,9 +607,9 @@ def _print_free(section: dict) -> None:
           f"{floor['lateness_p999_s'] * 1e6:.0f} µs, max {floor['max_lateness_s'] * 1e3:.1f} ms; ticks more than "
           f"1 ms late {floor['late_ticks']:.3%}")
     budget = ", ".join(f"{what} {s * 1e3:.1f} ms" for what, s in section["delay_budget_s"].items())
-    lockstep = section["lockstep"]
     for name, run in section["runs"].items():
         m = run["median"]
+        lockstep = section["lockstep"][FREE_RUNS[name][2]]
         latency = {q: v * 1e3 for q, v in m["command_latency_s"].items()}
         print(f"  {name}:")
         print(f"    real-time factor {m['real_time_factor']:.4f} of {FREE_RUNS[name][1]:g} (target ≥ "
@@ -607,7 +625,7 @@ def _print_free(section: dict) -> None:
               f"max {latency['max']:.3f} ms; the delay study's budget: {budget}")
         settling = m["settling_time_s"]
         print("    position RMSE over [2, 10] s " + ", ".join(f"{x:.2e}" for x in m["rmse_position_rad"])
-              + " rad against lockstep's " + ", ".join(f"{x:.2e}" for x in lockstep["rmse_position_rad"])
+              + f" rad against lockstep's ({FREE_RUNS[name][2]}) " + ", ".join(f"{x:.2e}" for x in lockstep["rmse_position_rad"])
               + f": x{m['rmse_ratio']:.2f} at most (target ≤ {t['rmse_ratio']:g}: "
               f"{_target(m['rmse_ratio'] <= t['rmse_ratio'], f'x{m['rmse_ratio'] / t['rmse_ratio']:.2f}')}); settling "
               + ("never" if settling is None else f"{settling:.3f} s") + f" (target ≤ {t['settling_time_s']:g} s: "
@@ -678,7 +696,7 @@ def main() -> int:
         recorder = result["recorder"] = _recorder_section(env, result["graph"]["runs"]["1k/1k rec"]["last_run"])
         _save(result)
         print(f"free runs: {FREE_ROUNDS} rounds of {', '.join(FREE_RUNS)}", flush=True)
-        result["free"] = _free_section(env, workdir, result["graph"]["runs"][DEMO_RUN]["last_run"])
+        result["free"] = _free_section(env, workdir, {"explicit": result["graph"]["runs"][DEMO_RUN]["last_run"]})
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     graph, big, small = recorder["graph"], recorder["ten_minutes"], recorder["small_bag"]
@@ -717,8 +735,7 @@ def free_only() -> int:
     os.environ.update(env)
     workdir = Path(tempfile.mkdtemp(prefix="fxtsmc-bench-"))
     try:
-        lockstep = _graph_run(DEMO_RUN, env, workdir / "lockstep")
-        result["free"] = _free_section(env, workdir, lockstep)
+        result["free"] = _free_section(env, workdir, {})
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     _print_free(result["free"])

@@ -31,15 +31,16 @@ PROGRESS_MARK = " steps/s"  # bring-up's progress lines end with the rate ("...,
 
 
 def bringup_argv(scenario: str, control_rate_hz: float, physics_rate_hz: float, duration_s: float,
-                 bag_dir: Path | None, separate: bool = False, real_time_factor: float | None = None) -> list[str]:
+                 bag_dir: Path | None, separate: bool = False, real_time_factor: float | None = None,
+                 switching: str = "explicit") -> list[str]:
     """The command line of one run, lockstep or (real_time_factor given) free-running at that
-    factor; bag_dir None: --no-record; separate: a process per node (bring-up's --separate;
-    default the three composed in one)."""
+    factor, of the paper's law sampled as `switching` says; bag_dir None: --no-record; separate:
+    a process per node (bring-up's --separate; default the three composed in one)."""
     record = ["--no-record"] if bag_dir is None else ["--output", str(bag_dir)]
     free = [] if real_time_factor is None else ["--mode", "free", "--real-time-factor", f"{real_time_factor:g}"]
     return ["fxtsmc", "bringup", "--scenario", scenario, "--control-rate", f"{control_rate_hz:g}",
             "--physics-rate", f"{physics_rate_hz:g}", "--duration", f"{duration_s:g}", "--json", *record,
-            *(["--separate"] if separate else []), *free]
+            *(["--separate"] if separate else []), *free, *(["--switching", switching] if switching != "explicit" else [])]
 
 
 def startup_of(result: dict, final_line_s: float | None) -> tuple[float | None, str]:
