@@ -331,3 +331,14 @@ def test_bag_record_refuses_bad_options(option, value, message, tmp_path, ros_en
     result = run([*ROS2_BAG, "record", "-o", str(folder), option, value, "/clock"], env=ros_env, timeout_s=30)
     assert_one_line(result, EXIT_USAGE, option, message)
     assert not folder.exists()
+
+
+@pytest.mark.parametrize("arguments, fragment", [
+    (["--real-time-factor", "0.5"], "--real-time-factor paces a free-running plant; add --mode free"),
+    (["--mode", "free", "--real-time-factor", "0"], "expected a positive finite number, got '0'"),
+    (["--mode", "free", "--real-time-factor", "nan"], "expected a positive finite number, got 'nan'"),
+    (["--mode", "free", "--real-time-factor", "101"], "a real-time factor is at most 100 (sim s per wall s), got '101'"),
+])
+def test_bringup_refuses_a_real_time_factor_it_cannot_honour(arguments, fragment, ros_env):
+    result = run([*FXTSMC, "bringup", "--scenario", "paper68", "--no-record", *arguments], env=ros_env)
+    assert_one_line(result, EXIT_USAGE, fragment)

@@ -46,13 +46,26 @@ def positive_number(text: str) -> float:
     return value
 
 
+def positive_at_most(text: str, maximum: float, rule: str) -> float:
+    """A positive finite number no larger than `maximum`; `rule` says the limit in words."""
+    value = positive_number(text)
+    if value > maximum:
+        raise argparse.ArgumentTypeError(f"{rule}, got {text!r}")
+    return value
+
+
 def run_duration(text: str) -> float:
     """An argparse type: simulated seconds, positive, at most MAX_DURATION_S."""
-    value = positive_number(text)
-    if value > MAX_DURATION_S:
-        raise argparse.ArgumentTypeError(f"at most {MAX_DURATION_S:g} s, the longest run any command takes "
-                                         f"(an hour of simulated time), got {text!r}")
-    return value
+    return positive_at_most(text, MAX_DURATION_S, f"at most {MAX_DURATION_S:g} s, the longest run any command "
+                                                  "takes (an hour of simulated time)")
+
+
+def real_time_factor_argument(text: str) -> float:
+    """An argparse type: a free-running plant's real-time factor, in (0, MAX_REAL_TIME_FACTOR]."""
+    from fxtsmc_sim.free_running import MAX_REAL_TIME_FACTOR
+
+    return positive_at_most(text, MAX_REAL_TIME_FACTOR,
+                            f"a real-time factor is at most {MAX_REAL_TIME_FACTOR:g} (sim s per wall s)")
 
 
 def whole_number(minimum: int, maximum: int | None = None, why: str = ""):
@@ -278,17 +291,6 @@ def domain_argument(text: str) -> int | str:
     if not 0 <= domain <= 232:
         raise argparse.ArgumentTypeError(f"a ROS domain ID is 0-232, got {domain}")
     return domain
-
-
-def real_time_factor_argument(text: str) -> float:
-    """An argparse type: a free-running plant's real-time factor, in (0, MAX_REAL_TIME_FACTOR]."""
-    from fxtsmc_sim.free_running import MAX_REAL_TIME_FACTOR
-
-    value = positive_number(text)
-    if value > MAX_REAL_TIME_FACTOR:
-        raise argparse.ArgumentTypeError(f"a real-time factor is at most {MAX_REAL_TIME_FACTOR:g} (sim s per wall s), "
-                                         f"got {text!r}")
-    return value
 
 
 def free_run_line(result: dict) -> str:
