@@ -12,6 +12,9 @@
   <exec_depend>fxtsmc_robots</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- launch/*.launch.py only, for `ros2 launch` on a full install; nothing else imports them -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

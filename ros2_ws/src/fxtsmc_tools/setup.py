@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import setup
 
 package_name = "fxtsmc_tools"
@@ -10,6 +12,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("lib/" + package_name, ["scripts/graph"]),  # for `ros2 run fxtsmc_tools graph`
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),  # for `ros2 launch fxtsmc_tools ...`
     ],
     zip_safe=False,
     maintainer="fxtsmc developers",
