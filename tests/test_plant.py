@@ -1,8 +1,12 @@
 """The PyBullet plant core: torque control, limits, damping, determinism, bad input."""
 
+import os
+
 import numpy as np
+import pybullet_data
 import pytest
 
+from fxtsmc_robots.urdf_robot import robot_from_urdf
 from fxtsmc_sim.plant import PyBulletPlant
 from fxtsmc_robots.arm3 import ARM3, Arm3Model
 from fxtsmc_robots.robots import ARM3_ROBOT
@@ -98,3 +102,28 @@ def test_bad_construction_is_refused():
     with pytest.raises(ValueError, match="physics_rate_hz"):
         PyBulletPlant(urdf_path=ARM3_ROBOT.urdf_path, joint_names=ARM3_ROBOT.joint_names,
                       physics_rate_hz=0.0, damping=ARM3_ROBOT.damping)
+
+
+def test_the_panda_steps_with_its_fingers_held():
+    # pybullet_data's Franka Panda as robot_from_urdf reads it: panda_joint1..7 controlled, the two
+    # prismatic fingers held. Zero torque for 1 s at 10 kHz from a pose that tilts the hand (joint 2
+    # at 1.2 rad, joint 6 at 1.5 rad), so gravity pulls the fingers along their axes: PyBullet's
+    # default velocity motor lets finger 1 drift 2.3e-6 m in that second, the plant's lock 1.9e-9 m.
+    panda = robot_from_urdf(os.path.join(pybullet_data.getDataPath(), "franka_panda/panda.urdf"))
+    with PyBulletPlant(urdf_path=panda.urdf_path, joint_names=panda.joint_names, physics_rate_hz=RATE_HZ,
+                       damping=panda.damping, held_joints=panda.held_joints) as p:
+        np.testing.assert_array_equal(p.effort_limits, panda.effort_limits)
+        q0 = np.array([0.0, 1.2, 0.0, -1.0, 0.0, 1.5, 0.0])
+        for _ in range(2):  # a reset puts the fingers back too
+            p.reset(q0, np.zeros(7))
+            p.set_torque(np.zeros(7))
+            for _ in range(10_000):
+                p.step()
+                assert np.max(np.abs(p.held_positions())) < 1e-8
+            assert np.max(np.abs(p.state().q - q0)) > 0.1  # the arm itself falls under gravity
+
+
+def test_a_joint_cannot_be_both_controlled_and_held():
+    with pytest.raises(ValueError, match=r"\['joint3'\] cannot be both controlled and held"):
+        PyBulletPlant(urdf_path=ARM3_ROBOT.urdf_path, joint_names=ARM3_ROBOT.joint_names,
+                      physics_rate_hz=RATE_HZ, damping=ARM3_ROBOT.damping, held_joints=("joint3",))

@@ -1,10 +1,11 @@
 """The robots of the suite, one row each: every fact a plant, a controller or an experiment needs.
 
 Adding a robot means adding a row here (and its URDF and parameters file next to this module):
-the plant loads `urdf_path` with `joint_names`, `damping` and `effort_limits`; the controller
-reads its default parameters (gains, torque limit, law, switching and the implicit variant's
-inertia bound) from `params_file` (`controller_parameters`); laws that need an exact model use
-`analytic_model`, which only arm3 has.
+the plant loads `urdf_path` with `joint_names`, `damping` and `effort_limits` (and locks
+`held_joints`); the controller reads its default parameters (gains, torque limit, law, switching
+and the implicit variant's inertia bound) from `params_file` (`controller_parameters`); laws that
+need an exact model use `analytic_model`, which only arm3 has. The row of any other URDF:
+`urdf_robot.robot_from_urdf`.
 """
 
 from __future__ import annotations
@@ -31,9 +32,10 @@ class RobotSpec:
     joint_names: tuple[str, ...]
     damping: tuple[float, ...]  # diagonal of D, N·m·s/rad
     effort_limits: tuple[float, ...]  # N·m, as in the URDF (the plant enforces them)
-    params_file: Path  # the controller node's parameters (gains, torque limit, law, switching)
+    params_file: Path | None  # the controller node's parameters (gains, torque limit, law, ...); None: none yet
     position_limits: tuple[tuple[float, float], ...] | None = None  # (lower, upper) rad; None: none
     analytic_model: Callable[[], object] | None = None  # H, C, D, g in closed form, if known
+    held_joints: tuple[str, ...] = ()  # movable joints the plant locks where they load (e.g. fingers)
 
     @property
     def n_joints(self) -> int:

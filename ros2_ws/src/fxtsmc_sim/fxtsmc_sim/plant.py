@@ -5,6 +5,7 @@ Model (1): H(q)q̈ + C(q,q̇)q̇ + Dq̇ + g(q) = τ + τ_p. PyBullet integrates 
 the actuator torque τ (held between commands, saturated to the URDF effort limits), the
 external perturbation τ_p and the viscous friction −Dq̇. PyBullet's own link and joint
 damping are set to zero and its default velocity motors are disabled, so nothing else acts.
+Held joints (e.g. a gripper's fingers) are locked where they load by a stiff position motor.
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from fxtsmc_msgs_py.vectors import float_list, joint_vector
 
 # PyBullet clamps joint speed to 100 rad/s by default; ours must never bind.
 MAX_JOINT_VELOCITY = 1.0e4  # rad/s
+# The lock of a held joint: a position motor of unit gains whose force never binds; PyBullet's
+# default velocity motor lets a Panda finger drift 2.3e-6 m in 1 s (tests/test_plant.py), this one 1.9e-9 m.
+HELD_JOINT_FORCE = 1.0e6  # N or N·m
 
 
 class PlantState(NamedTuple):
@@ -50,7 +54,8 @@ class PyBulletPlant:
 
     urdf_path: fixed-base URDF with inertias from file; joint_names: the controlled joints,
     in command order; physics_rate_hz: steps per second; damping: diagonal of D (n,),
-    N·m·s/rad; effort_limits: symmetric actuator limits (n,), N·m, defaulting to the URDF's.
+    N·m·s/rad; effort_limits: symmetric actuator limits (n,), N·m, defaulting to the URDF's;
+    held_joints: movable joints that are not controlled, locked where the URDF loads them.
     """
 
     def __init__(
@@ -62,6 +67,7 @@ class PyBulletPlant:
         damping,
         effort_limits=None,
         gravity: float = 9.81,
+        held_joints: tuple[str, ...] = (),
     ) -> None:
         if not (np.isfinite(physics_rate_hz) and physics_rate_hz > 0):
             raise ValueError(f"physics_rate_hz must be a positive number, got {physics_rate_hz!r}")
@@ -78,11 +84,17 @@ class PyBulletPlant:
             pybullet.getJointInfo(self._body, j, physicsClientId=cid)[1].decode(): j
             for j in range(pybullet.getNumJoints(self._body, physicsClientId=cid))
         }
-        missing = [name for name in joint_names if name not in by_name]
+        missing = [name for name in (*joint_names, *held_joints) if name not in by_name]
         if missing:
             raise ValueError(f"joints {missing} are not in {urdf_path} (it has {sorted(by_name)})")
+        both = sorted(set(joint_names) & set(held_joints))
+        if both:
+            raise ValueError(f"joints {both} cannot be both controlled and held")
         self.joint_names = tuple(joint_names)
         self._joints = [by_name[name] for name in joint_names]
+        self.held_joints = tuple(held_joints)
+        self._held = [by_name[name] for name in held_joints]
+        self._held_positions = [pybullet.getJointState(self._body, j, physicsClientId=cid)[0] for j in self._held]
         n = len(self._joints)
         for link in range(-1, pybullet.getNumJoints(self._body, physicsClientId=cid)):
             pybullet.changeDynamics(
@@ -93,6 +105,13 @@ class PyBulletPlant:
         pybullet.setJointMotorControlArray(
             self._body, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=cid
         )
+        if self._held:
+            m = len(self._held)
+            pybullet.setJointMotorControlArray(
+                self._body, self._held, pybullet.POSITION_CONTROL, targetPositions=self._held_positions,
+                targetVelocities=[0.0] * m, forces=[HELD_JOINT_FORCE] * m, positionGains=[1.0] * m,
+                velocityGains=[1.0] * m, physicsClientId=cid,
+            )
         self.damping = joint_vector("damping", damping, n)
         urdf_limits = read_urdf_effort_limits(cid, self._body, self._joints)
         self.effort_limits = urdf_limits if effort_limits is None else joint_vector("effort_limits", effort_limits, n)
@@ -104,13 +123,15 @@ class PyBulletPlant:
         self.reset(np.zeros(n), np.zeros(n))
 
     def reset(self, q, q_dot) -> None:
-        """Put the arm at (q, q̇), time 0, zero torque."""
+        """Put the arm at (q, q̇), the held joints where they are locked, time 0, zero torque."""
         q = joint_vector("q", q, self.n_joints)
         q_dot = joint_vector("q_dot", q_dot, self.n_joints)
         for joint, position, velocity in zip(self._joints, q, q_dot):
             pybullet.resetJointState(
                 self._body, joint, float(position), float(velocity), physicsClientId=self._client
             )
+        for joint, position in zip(self._held, self._held_positions):
+            pybullet.resetJointState(self._body, joint, position, 0.0, physicsClientId=self._client)
         self.time = 0.0
         self.step_count = 0
         self._torque = np.zeros(self.n_joints)
@@ -127,6 +148,11 @@ class PyBulletPlant:
         self._torque_list = [-hi if x < -hi else (hi if x > hi else x) for x, hi in zip(values, self._limits)]
         self._torque = np.array(self._torque_list)
         return self._torque.copy()
+
+    def held_positions(self) -> np.ndarray:
+        """The positions of the held joints now (m or rad, shape (len(held_joints),))."""
+        return np.array([js[0] for js in pybullet.getJointStates(self._body, self._held, physicsClientId=self._client)]
+                        if self._held else [])
 
     @property
     def applied_torque(self) -> np.ndarray:

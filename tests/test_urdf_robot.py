@@ -1,0 +1,183 @@
+"""A robot row from any URDF (`fxtsmc_robots.urdf_robot`): the rule on the Franka Panda and on
+arm3, file and robot_description string alike, and one refusal per unusable URDF."""
+
+import dataclasses
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pybullet_data
+import pytest
+
+from fxtsmc_robots.robots import ARM3_ROBOT
+from fxtsmc_robots.urdf_model import urdf_joint_facts
+from fxtsmc_robots.urdf_robot import ROBOT_DESCRIPTION, UnusableUrdf, robot_from_urdf
+
+PANDA_URDF = os.path.join(pybullet_data.getDataPath(), "franka_panda/panda.urdf")
+PANDA_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
+# franka_panda/panda.urdf, <limit effort> of panda_joint1..7 (lines 53-216 of the file)
+PANDA_EFFORT_LIMITS = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+# its <limit lower upper>, rad
+PANDA_POSITION_LIMITS = ((-2.9671, 2.9671), (-1.8326, 1.8326), (-2.9671, 2.9671), (-3.1416, 0.0),
+                         (-2.9671, 2.9671), (-0.0873, 3.8223), (-2.9671, 2.9671))
+
+
+def urdf(joints: str, link_extra: str = "") -> str:
+    """A two-link robot: base, one child per joint in `joints` (each names its child link)."""
+    links = "".join(f'<link name="l{i}">{link_extra}</link>' for i in range(1, joints.count("<joint") + 1))
+    return f'<?xml version="1.0"?><robot name="tiny"><link name="base"/>{links}{joints}</robot>'
+
+
+def joint(name, kind, child, limit='<limit effort="10" lower="-1" upper="1" velocity="1"/>', extra=""):
+    return (f'<joint name="{name}" type="{kind}"><parent link="base"/><child link="{child}"/>'
+            f'<axis xyz="0 0 1"/>{limit}{extra}</joint>')
+
+
+def write(tmp_path, text, name="robot.urdf"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def refusal(source) -> str:
+    with pytest.raises(UnusableUrdf) as caught:
+        robot_from_urdf(source)
+    assert isinstance(caught.value, ValueError)
+    return str(caught.value)
+
+
+def test_the_panda_controls_its_seven_arm_joints_and_holds_its_fingers():
+    panda = robot_from_urdf(PANDA_URDF)
+    assert panda.name == "panda"
+    assert panda.joint_names == PANDA_JOINTS
+    assert panda.effort_limits == PANDA_EFFORT_LIMITS
+    assert panda.position_limits == PANDA_POSITION_LIMITS
+    assert panda.damping == (0.0,) * 7  # the file has no <dynamics>
+    assert panda.held_joints == ("panda_finger_joint1", "panda_finger_joint2")  # prismatic
+    assert panda.analytic_model is None and panda.params_file is None
+    assert str(panda.urdf_path) == PANDA_URDF  # PyBullet finds its meshes itself: loaded as it is
+
+
+def test_the_rule_reads_what_pybullet_parses():
+    panda = robot_from_urdf(PANDA_URDF)
+    facts = urdf_joint_facts(panda.urdf_path, panda.joint_names)
+    np.testing.assert_array_equal(facts.effort_limits, panda.effort_limits)
+    np.testing.assert_array_equal(facts.damping, panda.damping)
+    np.testing.assert_array_equal(np.column_stack([facts.lower, facts.upper]), panda.position_limits)
+
+
+def test_arm3s_urdf_gives_its_row():
+    arm3 = robot_from_urdf(ARM3_ROBOT.urdf_path)
+    assert arm3.name == ARM3_ROBOT.name
+    assert arm3.joint_names == ARM3_ROBOT.joint_names
+    assert arm3.effort_limits == ARM3_ROBOT.effort_limits
+    assert arm3.held_joints == ARM3_ROBOT.held_joints == ()
+    # continuous joints: ±inf, where the row says None (no limits), the same fact
+    assert ARM3_ROBOT.position_limits is None and arm3.position_limits == ((-math.inf, math.inf),) * 3
+    # arm3.urdf says <dynamics damping="0">: its D = diag(0.5, 0.4, 0.2) is stated in arm3.ARM3
+    # and applied by the plant, so the rule reads 0 where the row has D.
+    assert arm3.damping == (0.0, 0.0, 0.0) and ARM3_ROBOT.damping == (0.5, 0.4, 0.2)
+
+
+@pytest.mark.parametrize("path", [PANDA_URDF, ARM3_ROBOT.urdf_path])
+def test_a_file_and_its_robot_description_give_the_same_row(path):
+    from_file = robot_from_urdf(path)
+    from_text = robot_from_urdf("\n  " + Path(path).read_text(), mesh_dir=os.path.dirname(path))
+    assert dataclasses.replace(from_text, urdf_path=from_file.urdf_path) == from_file
+    # the string is written to a private file (meshes as absolute paths) that PyBullet reads alike
+    assert from_text.urdf_path != from_file.urdf_path
+    for a, b in zip(urdf_joint_facts(from_text.urdf_path, from_text.joint_names),
+                    urdf_joint_facts(path, from_file.joint_names)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_continuous_joints_with_an_effort_limit_are_controlled_and_fixed_ones_ignored(tmp_path):
+    text = urdf(joint("yaw", "continuous", "l1", '<limit effort="5" velocity="1"/>', '<dynamics damping="0.3"/>')
+                + joint("bolt", "fixed", "l2", "") + joint("pitch", "revolute", "l3"))
+    robot = robot_from_urdf(write(tmp_path, text), name="mine")
+    assert robot.name == "mine"
+    assert robot.joint_names == ("yaw", "pitch")
+    assert robot.damping == (0.3, 0.0)
+    assert robot.position_limits == ((-math.inf, math.inf), (-1.0, 1.0))
+
+
+def test_a_missing_file_is_refused(tmp_path):
+    path = tmp_path / "absent.urdf"
+    assert refusal(path) == f"{path}: no such file"
+
+
+def test_text_that_is_not_xml_is_refused(tmp_path):
+    path = write(tmp_path, "<robot name='x'><link></robot>")
+    assert refusal(path).startswith(f"{path}: does not parse as XML (mismatched tag")
+    assert refusal("  <robot").startswith(f"{ROBOT_DESCRIPTION}: does not parse as XML")
+
+
+def test_xml_that_is_not_a_robot_is_refused(tmp_path):
+    path = write(tmp_path, "<sdf version='1.6'><model name='x'/></sdf>")
+    assert refusal(path) == f"{path}: not a URDF (its root element is <sdf>, not <robot>)"
+
+
+def test_no_movable_joint_is_refused(tmp_path):
+    path = write(tmp_path, urdf(joint("bolt", "fixed", "l1", "") + joint("finger", "prismatic", "l2")))
+    assert refusal(path) == f"{path}: no movable joint to control (needs a revolute or continuous joint)"
+
+
+@pytest.mark.parametrize("kind", ["continuous", "revolute"])
+@pytest.mark.parametrize("limit, reason", [
+    ("", "has no <limit effort>"),
+    ('<limit velocity="1" lower="-1" upper="1"/>', "has no <limit effort>"),
+    ('<limit effort="0" velocity="1" lower="-1" upper="1"/>',
+     "has effort limit 0 N·m; a controlled joint needs one > 0"),
+    ('<limit effort="-3" velocity="1" lower="-1" upper="1"/>',
+     "has effort limit -3 N·m; a controlled joint needs one > 0"),
+])
+def test_a_joint_without_a_positive_effort_limit_is_refused(tmp_path, kind, limit, reason):
+    path = write(tmp_path, urdf(joint("ok", "revolute", "l1") + joint("elbow", kind, "l2", limit)))
+    assert refusal(path) == f"{path}: joint 'elbow' {reason}"
+
+
+def test_a_revolute_joint_that_cannot_move_is_refused(tmp_path):
+    path = write(tmp_path, urdf(joint("stuck", "revolute", "l1", '<limit effort="1" velocity="1"/>')))
+    assert refusal(path) == f"{path}: revolute joint 'stuck' has limits lower=0 ≥ upper=0 rad, so it cannot move"
+
+
+@pytest.mark.parametrize("kind", ["floating", "planar"])
+def test_a_floating_or_planar_joint_is_refused(tmp_path, kind):
+    path = write(tmp_path, urdf(joint("arm", "revolute", "l1") + joint("base", kind, "l2", "")))
+    assert refusal(path) == (f"{path}: joint 'base' is {kind}; only a fixed-base arm (revolute, continuous, "
+                             f"prismatic held, fixed joints) can be used")
+
+
+def mesh(uri):
+    return f'<visual><geometry><mesh filename="{uri}"/></geometry></visual>'
+
+
+def test_a_missing_relative_mesh_is_refused(tmp_path):
+    path = write(tmp_path, urdf(joint("arm", "revolute", "l1"), mesh("meshes/arm.stl")))
+    assert refusal(path) == f"{path}: mesh 'meshes/arm.stl' does not resolve (looked for {tmp_path}/meshes/arm.stl)"
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "arm.stl").write_text("solid arm\nendsolid arm\n")
+    assert robot_from_urdf(path).urdf_path == path  # found where PyBullet looks: loaded as it is
+
+
+def test_a_package_uri_of_no_installed_package_is_refused(tmp_path):
+    path = write(tmp_path, urdf(joint("arm", "revolute", "l1"), mesh("package://no_such_pkg_fxtsmc/m/arm.stl")))
+    assert refusal(path) == (f"{path}: mesh 'package://no_such_pkg_fxtsmc/m/arm.stl' does not resolve "
+                             f"(looked for {tmp_path}/no_such_pkg_fxtsmc/m/arm.stl)")
+
+
+def test_a_package_uri_resolves_through_the_ament_index():
+    # fxtsmc_robots is an installed package (share/fxtsmc_robots/package.xml, from its setup.py);
+    # PyBullet cannot find it there, so the row points at a copy with the absolute path.
+    from ament_index_python.packages import get_package_share_directory
+
+    share = get_package_share_directory("fxtsmc_robots")
+    robot = robot_from_urdf(urdf(joint("arm", "revolute", "l1"), mesh("package://fxtsmc_robots/package.xml")))
+    assert f'filename="{os.path.realpath(os.path.join(share, "package.xml"))}"' in robot.urdf_path.read_text()
+
+
+def test_a_missing_mesh_in_a_robot_description_is_refused():
+    text = urdf(joint("arm", "revolute", "l1"), mesh("file:///no/such/arm.stl"))
+    assert refusal(text) == (f"{ROBOT_DESCRIPTION}: mesh 'file:///no/such/arm.stl' does not resolve "
+                             f"(looked for /no/such/arm.stl)")
