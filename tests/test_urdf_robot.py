@@ -11,7 +11,7 @@ import pybullet_data
 import pytest
 
 from fxtsmc_robots.robots import ARM3_ROBOT
-from fxtsmc_robots.urdf_model import urdf_joint_facts
+from fxtsmc_robots.urdf_model import sample_urdf_property_bounds, urdf_joint_facts
 from fxtsmc_robots.urdf_robot import ROBOT_DESCRIPTION, UnusableUrdf, robot_from_urdf
 
 PANDA_URDF = os.path.join(pybullet_data.getDataPath(), "franka_panda/panda.urdf")
@@ -181,3 +181,19 @@ def test_a_missing_mesh_in_a_robot_description_is_refused():
     text = urdf(joint("arm", "revolute", "l1"), mesh("file:///no/such/arm.stl"))
     assert refusal(text) == (f"{ROBOT_DESCRIPTION}: mesh 'file:///no/such/arm.stl' does not resolve "
                              f"(looked for /no/such/arm.stl)")
+
+
+def test_the_property_bounds_of_a_robot_with_held_joints_are_its_controlled_block():
+    """The Panda's model bounds with its fingers held where they load: H, C and g of the seven arm
+    joints (a finger's mass still loads the hand); continuous joints' infinite limits drawn in
+    [−π, π]. The same seed gives the same bounds; a movable joint neither controlled nor held is
+    refused."""
+    panda = robot_from_urdf(PANDA_URDF)
+    bounds = sample_urdf_property_bounds(panda, n_samples=200, seed=4)
+    assert 0.0 < bounds.lambda_h < bounds.lambda_H < math.inf and 0.0 < bounds.k_g < math.inf
+    assert 0.0 < bounds.k_c < math.inf
+    assert sample_urdf_property_bounds(panda, n_samples=200, seed=4) == bounds
+    with pytest.raises(ValueError, match="every movable joint of the URDF controlled or held"):
+        sample_urdf_property_bounds(dataclasses.replace(panda, held_joints=()), n_samples=10)
+    unbounded = dataclasses.replace(panda, position_limits=((-math.inf, math.inf),) * panda.n_joints)
+    assert math.isfinite(sample_urdf_property_bounds(unbounded, n_samples=50).lambda_H)

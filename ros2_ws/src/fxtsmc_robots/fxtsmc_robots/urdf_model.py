@@ -64,40 +64,71 @@ def urdf_joint_facts(urdf_path, joint_names) -> JointFacts:
     return JointFacts(joint_types=tuple(int(info[2]) for info in infos), **column)
 
 
+def _movable_positions(cid: int, body: int, robot) -> tuple[list[int], dict[int, float]]:
+    """Where each controlled joint and each held joint sits in PyBullet's vector of movable joints
+    (the joints that are not fixed, in index order): (the controlled joints' places, in the
+    robot's order; {a held joint's place: its position as loaded}). ValueError for a movable
+    joint that is neither."""
+    movable = [j for j in range(pybullet.getNumJoints(body, physicsClientId=cid))
+               if pybullet.getJointInfo(body, j, physicsClientId=cid)[2] != pybullet.JOINT_FIXED]
+    place = {j: i for i, j in enumerate(movable)}
+    controlled = [place[j] for j in _joint_indices(cid, body, robot.joint_names)]
+    held = {place[j]: pybullet.getJointState(body, j, physicsClientId=cid)[0]
+            for j in _joint_indices(cid, body, robot.held_joints)}
+    if len(controlled) + len(held) != len(movable):
+        raise ValueError("sample_urdf_property_bounds needs every movable joint of the URDF controlled or held")
+    return controlled, held
+
+
 def sample_urdf_property_bounds(robot, n_samples: int = 20000, seed: int = 0,
                                 gravity: float = 9.81) -> PropertyBounds:
     """λ_h, λ_H (Property 1), k_c (Property 3) and k_g (Property 4) of a RobotSpec, by sampling.
 
-    q is drawn uniformly within `robot.position_limits` ([−π, π] where there are none), shape
-    (n_samples, n), as the first draw of `numpy.random.default_rng(seed)`; x uniformly on the unit
-    sphere after it. H(q) is PyBullet's calculateMassMatrix; g(q) is the inverse dynamics at
+    q is drawn uniformly within `robot.position_limits` ([−π, π] for a joint without finite
+    limits), shape (n_samples, n), as the first draw of `numpy.random.default_rng(seed)`; x
+    uniformly on the unit sphere after it. The robot's `held_joints` stay where the URDF loads
+    them, at rest (H, C and g are the controlled joints' block, rows and entries); every other
+    movable joint must be controlled. H(q) is PyBullet's calculateMassMatrix; g(q) is the inverse dynamics at
     q̇ = q̈ = 0; C(q, x) (Christoffel form, c_ijk symmetric in i, j) is recovered column by column
     by polarisation of the quadratic form Q(v) = C(q, v) v = ID(q, v, 0) − g(q):
     C(q, x) e_j = (Q(x + e_j) − Q(x − e_j)) / 4. Same caveats as `robot.sample_property_bounds`:
     sample estimates (λ_h an upper bound on the infimum, the others lower bounds on the suprema).
     """
     n = robot.n_joints
-    limits = robot.position_limits or ((-np.pi, np.pi),) * n
-    lower, upper = np.array(limits, dtype=float).T
+    limits = np.array(robot.position_limits or ((-np.pi, np.pi),) * n, dtype=float)
+    unbounded = ~np.all(np.isfinite(limits), axis=1)
+    limits[unbounded] = (-np.pi, np.pi)
+    lower, upper = limits.T
     rng = np.random.default_rng(seed)
     q = rng.uniform(lower, upper, size=(n_samples, n))
     x = rng.standard_normal((n_samples, n))
     x /= np.linalg.norm(x, axis=1, keepdims=True)
-    zero, eye = [0.0] * n, np.eye(n)
+    eye = np.eye(n)
     lambda_h, lambda_H, k_c, k_g = np.inf, 0.0, 0.0, 0.0
     with _loaded(robot.urdf_path, gravity) as (cid, body):
-        joints = _joint_indices(cid, body, robot.joint_names)
-        if joints != list(range(n)):
-            raise ValueError("sample_urdf_property_bounds needs the controlled joints to be all the "
-                             "URDF's movable joints, in URDF order")
+        controlled, held = _movable_positions(cid, body, robot)
+        size = len(controlled) + len(held)
+        zero_all = [0.0] * size
+        block = np.ix_(controlled, controlled)
 
-        def inverse_dynamics(q_i, v):
-            return np.array(pybullet.calculateInverseDynamics(body, q_i, list(v), zero, physicsClientId=cid))
+        def full(values, rest):  # the controlled joints' values and the held joints' `rest`
+            vector = [0.0] * size
+            for i, value in zip(controlled, values):
+                vector[i] = value
+            for i, value in held.items():
+                vector[i] = rest(value)
+            return vector
+
+        def inverse_dynamics(q_full, v):
+            torques = pybullet.calculateInverseDynamics(body, q_full, full(v, lambda _: 0.0), zero_all,
+                                                        physicsClientId=cid)
+            return np.array(torques)[controlled]
 
         for q_row, x_row in zip(q.tolist(), x):
-            eig = np.linalg.eigvalsh(np.array(pybullet.calculateMassMatrix(body, q_row, physicsClientId=cid)))
+            q_row = full(q_row, lambda position: position)
+            eig = np.linalg.eigvalsh(np.array(pybullet.calculateMassMatrix(body, q_row, physicsClientId=cid))[block])
             lambda_h, lambda_H = min(lambda_h, eig[0]), max(lambda_H, eig[-1])
-            g = inverse_dynamics(q_row, zero)
+            g = inverse_dynamics(q_row, [0.0] * n)
             k_g = max(k_g, float(np.linalg.norm(g)))
             c = np.column_stack([inverse_dynamics(q_row, x_row + e) - inverse_dynamics(q_row, x_row - e)
                                  for e in eye]) / 4.0
