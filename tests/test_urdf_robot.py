@@ -197,3 +197,28 @@ def test_the_property_bounds_of_a_robot_with_held_joints_are_its_controlled_bloc
         sample_urdf_property_bounds(dataclasses.replace(panda, held_joints=()), n_samples=10)
     unbounded = dataclasses.replace(panda, position_limits=((-math.inf, math.inf),) * panda.n_joints)
     assert math.isfinite(sample_urdf_property_bounds(unbounded, n_samples=50).lambda_H)
+
+
+def test_fxtsmc_robot_reads_any_urdf_and_refuses_one_it_cannot_use(tmp_path):
+    """`fxtsmc robot --urdf FILE`: the row the plant would load and the sampled bounds (the
+    function's, for the same seed); a URDF it cannot use is one line on stderr naming the file,
+    exit code 2."""
+    import json
+    import subprocess
+    import sys
+
+    from fxtsmc_tools.cli import EXIT_USAGE
+
+    command = [sys.executable, "-m", "fxtsmc_tools.cli", "robot", "--samples", "30"]
+    result = subprocess.run([*command, "--urdf", PANDA_URDF, "--json"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    printed = json.loads(result.stdout)
+    assert printed["parameters"]["joint_names"] == list(PANDA_JOINTS)
+    assert printed["parameters"]["held_joints"] == ["panda_finger_joint1", "panda_finger_joint2"]
+    assert printed["bounds"] == dataclasses.asdict(sample_urdf_property_bounds(robot_from_urdf(PANDA_URDF),
+                                                                                n_samples=30))
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='x'><link name='a'/>")
+    result = subprocess.run([*command, "--urdf", str(broken)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == EXIT_USAGE and str(broken) in result.stderr.strip().splitlines()[-1], result.stderr
+    assert "Traceback" not in result.stderr

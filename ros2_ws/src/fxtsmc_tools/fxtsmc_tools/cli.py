@@ -11,7 +11,7 @@
     fxtsmc compare --scenario paper68 --delay-study [--jitter FILE [--seed S]] [--json] [--plots DIR]
     fxtsmc sweep --scenario paper68 [--grid NAME=V1,V2 ...] [--monte-carlo N --seed S] --out DIR
     fxtsmc theory [--gains FILE] [--json]
-    fxtsmc robot [--robot arm3|iiwa7] [--samples N] [--seed S] [--json]
+    fxtsmc robot [--robot arm3|iiwa7 | --urdf FILE] [--samples N] [--seed S] [--json]
 """
 
 from __future__ import annotations
@@ -471,8 +471,19 @@ def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from fxtsmc_robots.arm3 import ARM3, Arm3Model, sample_property_bounds
 
     samples = args.samples if args.samples is not None else (200_000 if args.robot == "arm3" else 20_000)
+    if args.urdf is not None:
+        from fxtsmc_robots.urdf_robot import UnusableUrdf, robot_from_urdf
+
+        try:
+            row = robot_from_urdf(args.urdf)
+        except UnusableUrdf as error:
+            parser.error(str(error))
+        return _robot_from_urdf(args, row, samples, f"{row.name}: {row.n_joints} controlled joints ({args.urdf})")
     if args.robot == "iiwa7":
-        return _robot_iiwa7(args, samples)
+        from fxtsmc_robots.robots import IIWA7_ROBOT
+
+        return _robot_from_urdf(args, IIWA7_ROBOT, samples,
+                                "iiwa7: KUKA LBR iiwa, 7 revolute joints (pybullet_data kuka_iiwa/model.urdf)")
     bounds = sample_property_bounds(Arm3Model(ARM3), n_samples=samples, seed=args.seed)
     if args.json:
         print(json.dumps({"parameters": dataclasses.asdict(ARM3), "bounds": dataclasses.asdict(bounds)}))
@@ -488,20 +499,21 @@ def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     return 0
 
 
-def _robot_iiwa7(args: argparse.Namespace, samples: int) -> int:
+def _robot_from_urdf(args: argparse.Namespace, robot, samples: int, title: str) -> int:
+    """The row of a robot the plant loads from its URDF, and its model bounds sampled through
+    PyBullet (urdf_model.sample_urdf_property_bounds)."""
     import dataclasses
 
-    from fxtsmc_robots.robots import IIWA7_ROBOT
     from fxtsmc_robots.urdf_model import sample_urdf_property_bounds
 
-    bounds = sample_urdf_property_bounds(IIWA7_ROBOT, n_samples=samples, seed=args.seed)
-    spec = {"urdf_path": str(IIWA7_ROBOT.urdf_path), "joint_names": list(IIWA7_ROBOT.joint_names),
-            "damping": list(IIWA7_ROBOT.damping), "effort_limits": list(IIWA7_ROBOT.effort_limits),
-            "position_limits": [list(x) for x in IIWA7_ROBOT.position_limits]}
+    bounds = sample_urdf_property_bounds(robot, n_samples=samples, seed=args.seed)
+    spec = {"urdf_path": str(robot.urdf_path), "joint_names": list(robot.joint_names),
+            "damping": list(robot.damping), "effort_limits": list(robot.effort_limits),
+            "position_limits": [list(x) for x in robot.position_limits], "held_joints": list(robot.held_joints)}
     if args.json:
         print(json.dumps({"parameters": spec, "bounds": dataclasses.asdict(bounds)}))
         return 0
-    print("iiwa7: KUKA LBR iiwa, 7 revolute joints (pybullet_data kuka_iiwa/model.urdf)")
+    print(title)
     for name, value in spec.items():
         print(f"  {name:16s} {value}")
     print(f"sampled bounds ({bounds.n_samples} states within the joint limits, seed {bounds.seed}; "
@@ -575,6 +587,9 @@ def build_parser() -> argparse.ArgumentParser:
     robot.add_argument("--samples", type=whole_number(1, MAX_ROBOT_SAMPLES, "about 2.3 GB of memory for arm3"),
                        default=None, help=f"sampled states (default 200000 for arm3, 20000 for iiwa7; "
                                           f"at most {MAX_ROBOT_SAMPLES})")
+    robot.add_argument("--urdf", metavar="FILE",
+                       help="any fixed-base URDF instead: its revolute joints controlled, prismatic ones held "
+                            "(fxtsmc_robots.urdf_robot); a URDF it cannot use is refused with the reason")
     robot.add_argument("--seed", type=whole_number(0), default=0)
     robot.add_argument("--json", action="store_true")
     robot.set_defaults(handler=_robot, parser=robot)
