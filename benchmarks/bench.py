@@ -95,8 +95,7 @@ def _bare_sim_s_per_wall_s(physics_rate_hz: float, *, with_io: bool) -> float:
     """Bare PyBullet on the paper68 arm: simulated seconds per wall second."""
     robot = get_scenario("paper68").robot
     n_steps = int(SIM_S_PER_ROUND * physics_rate_hz)
-    with PyBulletPlant(urdf_path=robot.urdf_path, joint_names=robot.joint_names,
-                       physics_rate_hz=physics_rate_hz, damping=robot.damping) as plant:
+    with PyBulletPlant.of_robot(robot, physics_rate_hz) as plant:
         body, joints, cid = plant._body, plant._joints, plant._client
         forces = [0.0] * len(joints)
         start = time.perf_counter()

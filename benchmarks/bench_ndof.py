@@ -30,8 +30,7 @@ def _bare_step_io_per_s(scenario_name: str, n_steps: int) -> float:
     """Torque + stepSimulation + joint-state read, the least a torque loop does per step."""
     scenario = get_scenario(scenario_name)
     robot = scenario.robot
-    with PyBulletPlant(urdf_path=robot.urdf_path, joint_names=robot.joint_names, physics_rate_hz=RATE_HZ,
-                       damping=robot.damping) as plant:
+    with PyBulletPlant.of_robot(robot, RATE_HZ) as plant:
         plant.reset(scenario.q0, scenario.q_dot0)
         body, joints, cid = plant._body, plant._joints, plant._client
         forces = [0.0] * len(joints)

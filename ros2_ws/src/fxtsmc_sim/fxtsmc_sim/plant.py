@@ -122,6 +122,13 @@ class PyBulletPlant:
         self.n_joints = n
         self.reset(np.zeros(n), np.zeros(n))
 
+    @classmethod
+    def of_robot(cls, robot, physics_rate_hz: float) -> "PyBulletPlant":
+        """The plant of a robot row (fxtsmc_robots.robots.RobotSpec): its URDF, joints, D, effort
+        limits and held joints."""
+        return cls(urdf_path=robot.urdf_path, joint_names=robot.joint_names, physics_rate_hz=physics_rate_hz,
+                   damping=robot.damping, effort_limits=robot.effort_limits, held_joints=robot.held_joints)
+
     def reset(self, q, q_dot) -> None:
         """Put the arm at (q, q̇), the held joints where they are locked, time 0, zero torque."""
         q = joint_vector("q", q, self.n_joints)

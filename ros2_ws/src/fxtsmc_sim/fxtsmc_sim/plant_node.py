@@ -102,10 +102,7 @@ class PlantNode(Node):
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PLANT_PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         robot = self._scenario.robot
-        self._plant = PyBulletPlant(
-            urdf_path=robot.urdf_path, joint_names=robot.joint_names, physics_rate_hz=physics_rate_hz,
-            damping=robot.damping, effort_limits=robot.effort_limits,
-        )
+        self._plant = PyBulletPlant.of_robot(robot, physics_rate_hz)
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
         self._tau_p_first, self._tau_p_table = 0, np.empty((0, robot.n_joints))  # τ_p from that step on
         self._bad_commands = 0

@@ -148,10 +148,7 @@ def run_closed_loop(
     signals = {name: np.empty((m, n)) for name in TAPE_SIGNALS}
     k_gain = np.empty(m)
     reference, perturbation = scenario.reference, scenario.perturbation
-    with PyBulletPlant(
-        urdf_path=robot.urdf_path, joint_names=robot.joint_names,
-        physics_rate_hz=physics_rate_hz, damping=robot.damping, effort_limits=robot.effort_limits,
-    ) as plant:
+    with PyBulletPlant.of_robot(robot, physics_rate_hz) as plant:
         plant.reset(scenario.q0, scenario.q_dot0)
         tau_p = perturbation_table(perturbation, m * substeps, plant.time_step)
         signals["tau_p"][:] = tau_p[::substeps]  # τ_p at each control step's first physics step
