@@ -84,11 +84,11 @@ def test_the_status_reads_back_exactly_through_its_strings():
         _published(stats, k, k * 1e-3 + 1e-5)
         stats.judge_command(k * MS, k * 1e-3 + 2.7e-4 + k * 1e-7)
         stats.took_effect(k * MS, 10 * k + 2)
-    level, message, values = status_values(
+    warn, message, values = status_values(
         mode="free", t=0.049, running=False, real_time_factor_set=1.0, real_time_factor_now=0.5, bad_commands=0,
         pace_resets=0, watchdog_tripped=False, free=stats)
-    assert level == 1 and "stopped" in message  # lagging the factor by more than 10 %: WARN
-    strings = fx.status_values(fx.status_array("fxtsmc_plant", level, message, values, 0), "fxtsmc_plant")
+    assert warn and "stopped" in message  # lagging the factor by more than 10 %: WARN
+    strings = fx.status_values(fx.status_array("fxtsmc_plant", fx.STATUS_WARN, message, values, 0), "fxtsmc_plant")
     read = figures_from_status(strings)
     expected = stats.figures()
     assert read == {**expected, "pace_resets": 0}

@@ -179,18 +179,15 @@ class FreeRunStats:
 
 # ---------------------------------------------------------------- the plant's status
 
-LEVEL_OK, LEVEL_WARN = 0, 1  # diagnostic_msgs/DiagnosticStatus levels
-
-
 def status_values(*, mode: str, t: float, running: bool, real_time_factor_set: float, real_time_factor_now: float,
                   bad_commands: int, pace_resets: int, watchdog_tripped: bool,
-                  free: FreeRunStats | None) -> tuple[int, str, dict]:
-    """(level, one-line message, {key: value}) of the plant's status; `free` None in lockstep (or
-    before a free run starts). WARN while the watchdog holds zero torque or the pace lags the factor
+                  free: FreeRunStats | None) -> tuple[bool, str, dict]:
+    """(warn, one-line message, {key: value}) of the plant's status; `free` None in lockstep (or
+    before a free run starts). warn while the watchdog holds zero torque or the pace lags the factor
     by more than 10 % over the last period. Read back with figures_from_status."""
     values = {"mode": mode, "t": t, "running": running, "bad_commands": bad_commands}
     if free is None:
-        return LEVEL_OK, f"{mode}, t = {t:.3f} s" + ("" if running else ", stopped"), values
+        return False, f"{mode}, t = {t:.3f} s" + ("" if running else ", stopped"), values
     figures = free.figures()
     latency = figures.pop("command_latency_s")
     delays = figures.pop("command_delay_steps")
@@ -199,12 +196,12 @@ def status_values(*, mode: str, t: float, running: bool, real_time_factor_set: f
                    **{f"command_latency_s.{name}": value for name, value in latency.items()},
                    "command_delay_steps": ",".join(f"{d}:{n}" for d, n in delays.items())})
     lagging = real_time_factor_now < 0.9 * real_time_factor_set
-    level = LEVEL_WARN if watchdog_tripped or lagging else LEVEL_OK
+    warn = watchdog_tripped or lagging
     message = (f"free, t = {t:.3f} s, real time x {figures['real_time_factor']:.3f} (now {real_time_factor_now:.3f}), "
                f"command latency p50 {latency['p50'] * 1e3:.2f} ms p99 {latency['p99'] * 1e3:.2f} ms, "
                f"late commands {figures['late_commands']:.2%}, watchdog trips {figures['watchdog_trips']}"
                + (" (torque zeroed now)" if watchdog_tripped else "") + ("" if running else ", stopped"))
-    return level, message, values
+    return warn, message, values
 
 
 def figures_from_status(values: dict[str, str]) -> dict:

@@ -96,7 +96,6 @@ class PlantNode(Node):
         self._tick_steps = max(1, round(physics_rate_hz / values["clock_rate_hz"]))  # physics steps
         self._next_tick = 0  # the physics step from which the next state brings a clock tick
         self._republish_timeout_s = values["republish_timeout_s"]
-        self._watchdog_timeout_s = values["watchdog_timeout_s"]
         self._min_subscribers, self._start_requested = values["min_subscribers"], values["autostart"]
         real_time_factor = values["real_time_factor"]
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PLANT_PARAMETERS, parameters))
@@ -128,7 +127,8 @@ class PlantNode(Node):
         # of wall time at the factor) starts with them
         self._physics_rate_hz, self._real_time_factor = physics_rate_hz, real_time_factor
         self._pace: RealTimePace | None = None
-        self._free = FreeRunStats(self._substeps, self._control_period_wall_s(), self._watchdog_timeout_s)
+        # the watchdog timeout lives in the figures' judge of commands (one copy)
+        self._free = FreeRunStats(self._substeps, self._control_period_wall_s(), values["watchdog_timeout_s"])
         self._tick_timer = None
         self._pace_resets = 0
         self._published_step = 0  # the physics step of the state published last
@@ -210,11 +210,11 @@ class PlantNode(Node):
         """Free mode: the physics steps due at wall time `now`, each state published on the way
         (a late tick catches up); the watchdog first. A plant more than MAX_BEHIND_S behind its
         pace cannot keep the factor: it re-anchors the pace at now, counted and warned about."""
-        if now - self._last_command_at > self._watchdog_timeout_s and np.any(self._plant.applied_torque != 0.0):
+        if now - self._last_command_at > self._free.watchdog_timeout_s and np.any(self._plant.applied_torque != 0.0):
             self._plant.set_torque(np.zeros(self._plant.n_joints))  # stale commands: zero torque
             self._free.watchdog_trips += 1
             self.get_logger().warning(
-                f"no command for {self._watchdog_timeout_s:g} s: torque zeroed by the watchdog "
+                f"no command for {self._free.watchdog_timeout_s:g} s: torque zeroed by the watchdog "
                 f"(watchdog trips so far: {self._free.watchdog_trips})", throttle_duration_sec=WARN_PERIOD_S)
         if now - self._pace.due_at_s(self._plant.step_count) > MAX_BEHIND_S:
             self._pace_resets += 1
@@ -327,7 +327,7 @@ class PlantNode(Node):
         elif verdict == STALE:
             self.get_logger().warning(
                 f"command answering t = {answers_ns / 1e9:.6f} s not applied: its state was published more than "
-                f"{self._watchdog_timeout_s:g} s ago ({self._free.commands[STALE]} such so far)",
+                f"{self._free.watchdog_timeout_s:g} s ago ({self._free.commands[STALE]} such so far)",
                 throttle_duration_sec=WARN_PERIOD_S)
 
     def _on_tick(self) -> None:
@@ -339,13 +339,15 @@ class PlantNode(Node):
         now = time.monotonic()
         (then, sim_then), sim_now = self._status_at, self._plant.time
         self._status_at = (now, sim_now)
-        level, message, values = status_values(
+        warn, message, values = status_values(
             mode=self._mode, t=sim_now, running=self._started and not self._done,
             real_time_factor_set=self._real_time_factor,
             real_time_factor_now=(sim_now - sim_then) / (now - then) if now > then else math.nan,
             bad_commands=self._bad_commands, pace_resets=self._pace_resets,
-            watchdog_tripped=bool(self._pace is not None and now - self._last_command_at > self._watchdog_timeout_s),
+            watchdog_tripped=bool(self._pace is not None
+                                  and now - self._last_command_at > self._free.watchdog_timeout_s),
             free=self._free if self._pace is not None else None)
+        level = fx.STATUS_WARN if warn else fx.STATUS_OK
         self._status_pub.publish(fx.status_array(self.NODE_NAME, level, message, values, time.time_ns()))
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
@@ -364,7 +366,7 @@ class PlantNode(Node):
         if "republish_timeout_s" in checked:
             self._republish_timeout_s = checked["republish_timeout_s"]
         if "watchdog_timeout_s" in checked:
-            self._watchdog_timeout_s = self._free.watchdog_timeout_s = checked["watchdog_timeout_s"]
+            self._free.watchdog_timeout_s = checked["watchdog_timeout_s"]
         if "real_time_factor" in checked:
             if self._pace is not None and not self._done:  # what was due at the old pace, then the new one
                 now = time.monotonic()
