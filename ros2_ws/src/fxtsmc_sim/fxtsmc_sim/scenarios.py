@@ -7,11 +7,14 @@ Both start at rest, track PAPER_REFERENCE for 10 s under PAPER_PERTURBATION.
 iiwa7:   the KUKA iiwa of pybullet_data (fxtsmc_robots.iiwa7), the same form: six sinusoids per
          joint (IIWA7_REFERENCE), a three-sinusoid perturbation per joint (IIWA7_PERTURBATION),
          e(0) = ±10° per joint as in (68), from rest, 10 s.
+Any URDF (`scenario_from_urdf`): the same form, built from the robot's row alone (its joint
+limits and effort limits), so that a robot nobody tuned has a scenario too.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -94,3 +97,56 @@ def get_scenario(name: str) -> Scenario:
         return SCENARIOS[name]
     except KeyError:
         raise KeyError(f"unknown scenario {name!r}; known: {', '.join(sorted(SCENARIOS))}") from None
+
+
+# A scenario from any robot row (scenario_from_urdf): the rule, from the URDF's numbers alone.
+URDF_INITIAL_ERROR_RAD = math.radians(10.0)  # |e_i(0)|, the size of (68); signs −, +, −, +, ...
+URDF_FIRST_AMPLITUDE_RAD = 0.15  # A_i where the range allows (arm3's are 0.20, 0.15, 0.12)
+URDF_LIMIT_MARGIN_RAD = math.radians(15.0)  # every q_d and q(0) at least this far inside the limits
+URDF_PERTURBATION_FRACTION = 0.005  # a_i = 0.5 % of joint i's effort limit (arm3's: 0.2-0.3 %)
+URDF_PERTURBATION_SEED = 0  # SmoothPerturbation.seeded: frequencies and phases
+SINUSOID_SPAN = sum(1.0 / j for j in range(1, 7))  # |q_d − offset| ≤ A_i Σ 1/j = 2.45 A_i
+
+
+def scenario_from_urdf(robot: RobotSpec, duration_s: float = 10.0) -> Scenario:
+    """The scenario of any robot row (e.g. `fxtsmc_robots.urdf_robot.robot_from_urdf`), by rule:
+
+    - q_d,i(0) the middle of joint i's limits (0 for a joint without finite limits);
+    - six sinusoids per joint (IIWA7_PRIMES, cyclically beyond 7 joints), A_i =
+      URDF_FIRST_AMPLITUDE_RAD or less, so that q_d stays URDF_LIMIT_MARGIN_RAD inside the limits;
+    - e(0) = ±10° per joint (signs alternating from −), from rest;
+    - τ_p with a_i = URDF_PERTURBATION_FRACTION of the effort limit, δ = ‖a‖ (the bound the gain
+      designer meets (17) with), seeded frequencies and phases.
+    ValueError naming the joint when its range is too narrow for e(0) and the margin.
+    """
+    n = robot.n_joints
+    limits = robot.position_limits or ((-math.inf, math.inf),) * n
+    offset, first_amplitude = np.zeros(n), np.zeros(n)
+    for i, (lower, upper) in enumerate(limits):
+        if math.isfinite(lower) and math.isfinite(upper):
+            offset[i] = 0.5 * (lower + upper)
+            room = 0.5 * (upper - lower) - URDF_LIMIT_MARGIN_RAD  # what q_d and q(0) may use either side
+            if room <= URDF_INITIAL_ERROR_RAD:
+                raise ValueError(
+                    f"{robot.name}: joint {robot.joint_names[i]!r} spans [{lower:g}, {upper:g}] rad, too narrow "
+                    f"for e(0) = {math.degrees(URDF_INITIAL_ERROR_RAD):g}° and a margin of "
+                    f"{math.degrees(URDF_LIMIT_MARGIN_RAD):g}° to its limits")
+            first_amplitude[i] = min(URDF_FIRST_AMPLITUDE_RAD, room / SINUSOID_SPAN)
+        else:
+            first_amplitude[i] = URDF_FIRST_AMPLITUDE_RAD
+    primes = [IIWA7_PRIMES[i % len(IIWA7_PRIMES)] for i in range(n)]
+    reference = six_sinusoid_reference(offset, first_amplitude, primes)
+    signs = np.where(np.arange(n) % 2 == 0, -1.0, 1.0)
+    perturbation = SmoothPerturbation.seeded(
+        URDF_PERTURBATION_FRACTION * np.asarray(robot.effort_limits), URDF_PERTURBATION_SEED)
+    return Scenario(
+        name=robot.name,
+        description=(f"{robot.name} from its URDF: q_d(0) mid-range, e(0) = ±10° per joint, "
+                     f"δ = {perturbation.bound:.3g} N·m"),
+        robot=robot,
+        q0=offset + signs * URDF_INITIAL_ERROR_RAD,
+        q_dot0=np.zeros(n),
+        reference=reference,
+        perturbation=perturbation,
+        duration_s=duration_s,
+    )
