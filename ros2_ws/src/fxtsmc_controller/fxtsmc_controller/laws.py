@@ -55,7 +55,8 @@ def law_for_robot(robot: RobotSpec | tuple, name: str = PAPER_LAW, *, gains: Gai
                   torque_limit=None, switching: Switching = Switching()) -> Law:
     """Law `name` for `robot` (a RobotSpec, or its joint names in command order): the exact
     model of a comparison law is the robot's `analytic_model` (fxtsmc_robots.robots); `gains`
-    and `torque_limit` default to the robot's controller configuration (robot_gains).
+    and `torque_limit` default to the robot's controller configuration (robot_gains: its
+    params_file, so any URDF's row given one).
     ValueError naming the law and the robot when the law is unknown, when a comparison law
     needs a model the robot lacks, or when defaults are asked of joints no robot has."""
     spec = robot if isinstance(robot, RobotSpec) else robot_for_joints(robot)
@@ -68,7 +69,7 @@ def law_for_robot(robot: RobotSpec | tuple, name: str = PAPER_LAW, *, gains: Gai
     if gains is None or torque_limit is None:
         if spec is None:
             raise ValueError(f"law: no robot {label} in fxtsmc_robots.robots, so no default gains or torque limit")
-        config = controller_config(spec.name)
+        config = controller_config(spec)
         gains = config.gains if gains is None else gains
         torque_limit = config.torque_limit if torque_limit is None else torque_limit
     model = None if spec is None or spec.analytic_model is None or name == PAPER_LAW else spec.analytic_model()

@@ -1,9 +1,9 @@
 """The controller's configuration per robot: joints, gains, torque limit and the implicit
 switching variant's inertia bound, turned into the controller's types from the robot's params
 file in the robots room (`fxtsmc_robots.robots.controller_parameters`), the one place they are
-written. `controller_config(robot)` is what the in-process loop uses by default and what the
-controller node loads with `--params-file`, so `fxtsmc simulate` and `fxtsmc bringup` run the
-same controller.
+written. `controller_config(robot)` (a robot row, or its name) is what the in-process loop uses by
+default and what the controller node loads with `--params-file`, so `fxtsmc simulate` and
+`fxtsmc bringup` run the same controller; any URDF's row carries the params file it was given.
 
 arm3: the paper's gains (section 4) and the arm's URDF effort limits (config/paper.yaml).
 iiwa7: gains scaled to the KUKA iiwa's joints (config/iiwa7.yaml). Its wrist is very light
@@ -27,14 +27,14 @@ import functools
 from pathlib import Path
 
 from fxtsmc_controller.gains import Gains
-from fxtsmc_robots.robots import ROBOTS, controller_parameters, get_robot
+from fxtsmc_robots.robots import ROBOTS, RobotSpec, controller_parameters, get_robot
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ControllerConfig:
     joints: tuple[str, ...]  # in command order
     gains: Gains
     torque_limit: tuple[float, ...]  # N·m, symmetric saturation of τ
-    params_file: Path  # the robot's params file (fxtsmc_robots/config, the repository's config/)
+    params_file: Path  # the robot's params file (fxtsmc_robots/config, the repository's config/, or a user's)
     inertia_bound: tuple[float, ...]  # m̂ per joint of the implicit switching variant, kg·m²
     parameters: dict  # every controller node parameter the file sets, torque_limit filled in
 
@@ -42,14 +42,27 @@ class ControllerConfig:
         """The controller node's parameters, as the params file's ros__parameters hold them."""
         return dict(self.parameters)
 
+CONFIG_KEYS = ("joints", "inertia_bound", *(field.name for field in dataclasses.fields(Gains)))  # a file must set
+
+
 @functools.cache
-def controller_config(robot: str) -> ControllerConfig:
-    """The controller configuration for the robot called `robot`; KeyError listing the known ones."""
-    parameters = controller_parameters(robot)
+def controller_config(robot: str | RobotSpec) -> ControllerConfig:
+    """The controller configuration of `robot`: a row with a `params_file` (any URDF's, from
+    fxtsmc_robots.urdf_robot.robot_from_urdf(..., params_file=...)), or the name of one of
+    ROBOTS (KeyError listing the known ones). ValueError naming the file when it leaves out a
+    gain, the joints or the inertia bound, names other joints than the robot's, or holds gains
+    that `Gains` refuses."""
+    spec = get_robot(robot) if isinstance(robot, str) else robot
+    parameters = controller_parameters(spec)
+    missing = [key for key in CONFIG_KEYS if key not in parameters]
+    if missing:
+        raise ValueError(f"{spec.params_file}: sets no {', '.join(missing)} (the controller's parameters of "
+                         f"{spec.name}'s {spec.n_joints} joints)")
+    if tuple(parameters["joints"]) != spec.joint_names:
+        raise ValueError(f"{spec.params_file}: joints {list(parameters['joints'])} are not {spec.name}'s "
+                         f"{list(spec.joint_names)}")
     gains = Gains(**{field.name: parameters[field.name] for field in dataclasses.fields(Gains)})
     return ControllerConfig(
         joints=tuple(parameters["joints"]), gains=gains, torque_limit=tuple(parameters["torque_limit"]),
-        params_file=get_robot(robot).params_file, inertia_bound=tuple(parameters["inertia_bound"]),
+        params_file=spec.params_file, inertia_bound=tuple(parameters["inertia_bound"]),
         parameters=parameters)
-
-ROBOT_NAMES = tuple(ROBOTS)  # every robot has a controller configuration

@@ -75,12 +75,25 @@ def get_robot(name: str) -> RobotSpec:
 
 @functools.cache
 def _parameters_file(path: Path) -> dict:
-    return yaml.safe_load(path.read_text())["fxtsmc_controller"]["ros__parameters"]
+    """The controller's section of a params file; ValueError naming the file when it has none."""
+    try:
+        document = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path}: does not parse as YAML ({' '.join(str(error).split())})") from None
+    section = document.get("fxtsmc_controller") if isinstance(document, dict) else None
+    parameters = section.get("ros__parameters") if isinstance(section, dict) else None
+    if not isinstance(parameters, dict):
+        raise ValueError(f"{path}: no fxtsmc_controller: ros__parameters: section (the controller node's params file)")
+    return parameters
 
 
-def controller_parameters(name: str) -> dict:
-    """The controller node's default parameters for robot `name`, as its params file holds them
-    (a new dict each call). A file may leave out `torque_limit`: then it is the URDF's effort
-    limits, filled in here."""
-    robot = get_robot(name)
-    return {"torque_limit": list(robot.effort_limits), **_parameters_file(robot.params_file)}
+def controller_parameters(robot: str | RobotSpec) -> dict:
+    """The controller node's default parameters for `robot` (a row, or the name of one of
+    ROBOTS), as its params file holds them (a new dict each call). A file may leave out
+    `torque_limit`: then it is the URDF's effort limits, filled in here. ValueError naming the
+    robot or the file when there is no params file, or it has no controller section; OSError
+    when it cannot be read."""
+    spec = get_robot(robot) if isinstance(robot, str) else robot
+    if spec.params_file is None:
+        raise ValueError(f"{spec.name}: no params file (the controller's gains) for this robot")
+    return {"torque_limit": list(spec.effort_limits), **_parameters_file(spec.params_file)}

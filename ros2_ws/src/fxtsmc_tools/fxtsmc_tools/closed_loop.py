@@ -130,7 +130,7 @@ def run_closed_loop(
     (an int, or one per control step: a latency that varies), as a graph's latency delays it;
     until then the torque held is the last command that took effect (zero at first), and
     commands take effect in the order they arrive. 0 is the lockstep loop."""
-    config = controller_config(scenario.robot.name)
+    config = controller_config(scenario.robot)
     gains = config.gains if gains is None else gains
     if gains.n_joints != scenario.robot.n_joints:
         raise ValueError(f"gains are for {gains.n_joints} joints, the robot has {scenario.robot.n_joints}")
