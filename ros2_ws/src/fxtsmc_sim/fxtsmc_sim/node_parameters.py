@@ -2,7 +2,7 @@
 cross-field checks (tested without ROS; fxtsmc_msgs_py.parameter_table does the rest).
 
 Read-only is every parameter a running node could not honour: what builds the plant (scenario,
-rates, mode), what only the start handshake reads (min_subscribers, autostart: `~/start` is
+urdf or robot_description, rates, mode), what only the start handshake reads (min_subscribers, autostart: `~/start` is
 the run-time route), the horizon a run ends at (a plant that has stopped does not restart when
 it is raised), and the trajectory's scenario and grids (the plant's rates). The
 others are validated and applied: the plant reads them at every physics step or handshake
@@ -13,19 +13,36 @@ nothing, so it is refused too.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
-from fxtsmc_msgs_py.parameter_table import ParameterSpec
+from fxtsmc_msgs_py.parameter_table import ParameterError, ParameterSpec, check_values, declare_table
+from fxtsmc_robots.urdf_robot import ROBOT_DESCRIPTION
 from fxtsmc_sim.free_running import MAX_REAL_TIME_FACTOR
 from fxtsmc_sim.plant import physics_steps_per_control_step
-from fxtsmc_sim.scenarios import SCENARIOS
+from fxtsmc_sim.robot_source import URDF, scenario_of, source_problem
+from fxtsmc_sim.scenarios import SCENARIOS, Scenario
 
 MODES = ("lockstep", "free")
 POSITIVE = (0.0, math.inf)  # with exclusive_low: > 0
+ROBOT_SOURCES = (URDF, ROBOT_DESCRIPTION)
+WITH_A_URDF = (f"; with {URDF} or {ROBOT_DESCRIPTION} given it reads the robot's name (its scenario by "
+               "scenario_from_urdf's rule) and takes no other value")
+# The robot of any URDF instead of a built-in scenario's (fxtsmc_sim.robot_source), read-only.
+ROBOT_SOURCE_PARAMETERS = (
+    ParameterSpec(URDF, "string", "", "", None,
+                  "a URDF file: the robot (its revolute joints, effort limits, D) instead of the scenario's; "
+                  "empty: none", True),
+    ParameterSpec(ROBOT_DESCRIPTION, "string", "", "", None,
+                  "the URDF's XML text, as ROS passes a robot (instead of urdf; relative mesh paths from the "
+                  "working directory); empty: none", True),
+)
 
 PLANT_PARAMETERS = (
     ParameterSpec("scenario", "string", "paper68", "", None,
-                  "robot, initial state and perturbation (fxtsmc_sim.scenarios)", True, tuple(SCENARIOS)),
+                  "robot, initial state and perturbation (fxtsmc_sim.scenarios)" + WITH_A_URDF, True,
+                  tuple(SCENARIOS)),
+    *ROBOT_SOURCE_PARAMETERS,
     ParameterSpec("physics_rate_hz", "double", 1000.0, "Hz", POSITIVE,
                   "PyBullet steps per sim second; a whole multiple of control_rate_hz", True, exclusive_low=True),
     ParameterSpec("control_rate_hz", "double", 1000.0, "Hz", POSITIVE,
@@ -61,7 +78,9 @@ PLANT_PARAMETERS = (
 
 TRAJECTORY_PARAMETERS = (
     ParameterSpec("scenario", "string", "paper68", "", None,
-                  "the reference (and its joints) of this scenario (fxtsmc_sim.scenarios)", True, tuple(SCENARIOS)),
+                  "the reference (and its joints) of this scenario (fxtsmc_sim.scenarios)" + WITH_A_URDF, True,
+                  tuple(SCENARIOS)),
+    *ROBOT_SOURCE_PARAMETERS,
     ParameterSpec("time_grid_hz", "double", 0.0, "Hz", (0.0, math.inf),
                   "the plant's physics rate: stamps are snapped to its grid before sampling; 0: none", True),
     ParameterSpec("control_rate_hz", "double", 1000.0, "Hz", POSITIVE,
@@ -93,3 +112,43 @@ def mode_rule(name: str, mode: str) -> str | None:
     if wanted is None or wanted == mode:
         return None
     return f"{name}: acts in {wanted} mode only, and this plant runs {mode} (mode is read-only)"
+
+
+def scenario_conflict(scenario: str, robot_name: str, source: str) -> str | None:
+    """Why `scenario` cannot be set beside a robot from `source` (urdf or robot_description)
+    whose name is robot_name, or None when it is that name (what the parameter reads then)."""
+    if scenario == robot_name:
+        return None
+    return (f"scenario: {scenario!r} conflicts with {source}, whose robot {robot_name!r} has its own scenario "
+            f"(scenario_from_urdf); give one of them (with {source}, scenario reads {robot_name!r})")
+
+
+def declare_scenario_table(node, table) -> tuple[dict, Scenario]:
+    """Declare `table` (PLANT_PARAMETERS or TRAJECTORY_PARAMETERS) on `node` and check it:
+    ({name: value}, the scenario). The robot's source first: with `urdf` or `robot_description`
+    the scenario is the URDF robot's (robot_source.scenario_of) and the `scenario` row is declared
+    with the robot's name as its default and only choice, so that it reads the truth. ParameterError
+    for both sources, an unusable URDF (its one-line reason, naming the file), a scenario that
+    conflicts with the URDF, or any value its row refuses."""
+    sources_table = [spec for spec in table if spec.name in ROBOT_SOURCES]
+    sources = check_values(sources_table, declare_table(node, sources_table))
+    problem = sources if isinstance(sources, str) else source_problem(sources[URDF], sources[ROBOT_DESCRIPTION])
+    if problem:
+        raise ParameterError(problem)
+    source = next((name for name in ROBOT_SOURCES if sources[name]), None)
+    scenario = None
+    if source is not None:
+        try:
+            scenario = scenario_of(**{source: sources[source]})
+        except ValueError as error:  # its message names the file (or robot_description) and the reason
+            reason = str(error)
+            raise ParameterError(reason if reason.startswith(f"{source}:") else f"{source}: {reason}") from None
+    rest = [dataclasses.replace(spec, default=scenario.name, choices=(scenario.name,))
+            if scenario is not None and spec.name == "scenario" else spec
+            for spec in table if spec.name not in ROBOT_SOURCES]
+    declared = declare_table(node, rest)
+    problem = None if scenario is None else scenario_conflict(declared["scenario"], scenario.name, source)
+    values = problem or check_values(rest, declared)
+    if isinstance(values, str):
+        raise ParameterError(values)
+    return {**sources, **values}, scenario or scenario_of(values["scenario"])

@@ -38,6 +38,8 @@ as key/value strings (free_running.status_values): in free mode the real-time fa
 applied, superseded and stale, each command's latency (wall time from the state's publication to
 the command answering it: p50, p99, p99.9, max) and the delay in physics steps with which each
 took effect; a last one when the plant stops.
+The robot is the scenario's, or any URDF's (`urdf`, a file, or `robot_description`, its XML
+text; `scenario` then reads the robot's name): its joint names are in every message.
 Parameters: the table in fxtsmc_sim.node_parameters; `perturbation`, `watchdog_timeout_s`,
 `real_time_factor` (free) and `republish_timeout_s` (lockstep) are applied when set, the rest
 is read-only.
@@ -62,12 +64,11 @@ from std_srvs.srv import Trigger
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
-from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, declare_table, integers_as_floats
+from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, integers_as_floats
 from fxtsmc_sim.free_running import APPLIED, STALE, FreeRunStats, RealTimePace, status_values
 from fxtsmc_sim.perturbation import perturbation_table
-from fxtsmc_sim.node_parameters import PLANT_PARAMETERS, mode_rule, plant_rates_rule
+from fxtsmc_sim.node_parameters import PLANT_PARAMETERS, declare_scenario_table, mode_rule, plant_rates_rule
 from fxtsmc_sim.plant import PyBulletPlant
-from fxtsmc_sim.scenarios import get_scenario
 
 HANDSHAKE_PERIOD_S = 0.01  # wall; how often the plant checks matching and answer timeouts
 WARN_PERIOD_S = 2.0
@@ -82,13 +83,11 @@ class PlantNode(Node):
     def __init__(self) -> None:
         super().__init__(self.NODE_NAME)
         # parameters, from the one table (fxtsmc_sim.node_parameters)
-        values = check_values(PLANT_PARAMETERS, declare_table(self, PLANT_PARAMETERS))
-        substeps = values if isinstance(values, str) else plant_rates_rule(
-            values["control_rate_hz"], values["physics_rate_hz"])
+        values, self._scenario = declare_scenario_table(self, PLANT_PARAMETERS)  # a built-in one, or a URDF's
+        substeps = plant_rates_rule(values["control_rate_hz"], values["physics_rate_hz"])
         if isinstance(substeps, str):
             raise ParameterError(substeps)
         self._substeps = substeps
-        self._scenario = get_scenario(values["scenario"])
         physics_rate_hz, self._mode = values["physics_rate_hz"], values["mode"]
         self._perturbation_on = values["perturbation"]
         # 0: the scenario's horizon in lockstep (an experiment), none in free mode (until stopped)

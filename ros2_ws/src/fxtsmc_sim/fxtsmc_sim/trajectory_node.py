@@ -24,7 +24,9 @@ never guessed from time going back, and starts the windows afresh from its first
 `horizon_s` > 0 (bring-up sets the run's duration) no point goes past it, so a run's bag holds
 exactly one reference per state.
 Parameters: the table in fxtsmc_sim.node_parameters; `window_s` and `horizon_s` set at run
-time apply from the next tick, `scenario`, `time_grid_hz` and `control_rate_hz` are read-only.
+time apply from the next tick, `scenario`, `urdf`, `robot_description`, `time_grid_hz` and
+`control_rate_hz` are read-only (with a URDF, the reference is scenario_from_urdf's and its
+joints the URDF's).
 """
 
 from __future__ import annotations
@@ -38,10 +40,9 @@ from trajectory_msgs.msg import JointTrajectory
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
-from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, declare_table, integers_as_floats
+from fxtsmc_msgs_py.parameter_table import check_values, integers_as_floats
 from fxtsmc_msgs_py.reset_epoch import stamp_rule_following_the_plant
-from fxtsmc_sim.node_parameters import TRAJECTORY_PARAMETERS
-from fxtsmc_sim.scenarios import get_scenario
+from fxtsmc_sim.node_parameters import TRAJECTORY_PARAMETERS, declare_scenario_table
 
 WARN_PERIOD_S = 2.0
 
@@ -61,10 +62,7 @@ class TrajectoryNode(Node):
     def __init__(self) -> None:
         super().__init__(self.NODE_NAME)
         # parameters, from the one table (fxtsmc_sim.node_parameters)
-        values = check_values(TRAJECTORY_PARAMETERS, declare_table(self, TRAJECTORY_PARAMETERS))
-        if isinstance(values, str):
-            raise ParameterError(values)
-        scenario = get_scenario(values["scenario"])
+        values, scenario = declare_scenario_table(self, TRAJECTORY_PARAMETERS)  # a built-in one, or a URDF's
         self._time_grid_hz, self._control_rate_hz = values["time_grid_hz"], values["control_rate_hz"]
         self._apply(values)
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(TRAJECTORY_PARAMETERS, parameters))

@@ -1,0 +1,50 @@
+"""Where a run's robot and scenario come from: a built-in scenario by name, or any robot from its
+URDF, a file (`urdf`) or the URDF's XML text (`robot_description`, as ROS passes it), whose
+scenario is `scenarios.scenario_from_urdf`'s (named after the robot). The plant and trajectory
+nodes, `fxtsmc simulate`, `bringup` and `sweep` all take their scenario from `scenario_of`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from fxtsmc_robots.urdf_robot import ROBOT_DESCRIPTION, robot_from_urdf
+from fxtsmc_sim.scenarios import Scenario, get_scenario, scenario_from_urdf
+
+URDF = "urdf"  # the file's parameter (and, as --urdf, the option)
+
+
+def source_problem(urdf: str | None, robot_description: str | None) -> str | None:
+    """Why `urdf` and `robot_description` cannot be used as given (both, a file given as XML
+    text or XML text as a file), or None. Empty or None: not given."""
+    if urdf and robot_description:
+        return f"{URDF}, {ROBOT_DESCRIPTION}: give the robot one way, a file or its XML text, not both"
+    if urdf and str(urdf).lstrip().startswith("<"):
+        return f"{URDF}: expected a URDF file's path; the URDF's XML text goes in {ROBOT_DESCRIPTION}"
+    if robot_description and not robot_description.lstrip().startswith("<"):
+        return (f"{ROBOT_DESCRIPTION}: expected the URDF's XML text (starting with '<'), got "
+                f"{robot_description[:60]!r}; a file's path goes in {URDF}")
+    return None
+
+
+def scenario_of(scenario: str | None = None, *, urdf=None, robot_description: str | None = None,
+                params_file=None) -> Scenario:
+    """The scenario of a run: built-in `scenario` by name (KeyError listing the known ones), or,
+    when `urdf` (a path) or `robot_description` (XML text) is given, scenario_from_urdf of the
+    robot's row. `params_file` (the controller's parameters) goes into the robot's row; for a
+    built-in scenario it replaces the robot's default file. ValueError naming the file (or
+    robot_description) and the reason for an unusable URDF (urdf_robot.UnusableUrdf), naming the
+    joint for one too narrow for the scenario's rule, and for sources given wrongly
+    (source_problem)."""
+    problem = source_problem(urdf, robot_description)
+    if problem:
+        raise ValueError(problem)
+    source = urdf or robot_description
+    params = None if params_file is None else Path(params_file)
+    if source:
+        return scenario_from_urdf(robot_from_urdf(str(source), params_file=params))
+    chosen = get_scenario(scenario)
+    if params is None:
+        return chosen
+    return dataclasses.replace(chosen, robot=dataclasses.replace(chosen.robot, params_file=params))
