@@ -31,7 +31,7 @@ POLL_PERIOD_S = 0.01  # wall; how often start-up looks at the graph
 
 @dataclasses.dataclass(frozen=True)
 class BringupPlan:
-    scenario: str
+    scenario: str  # a built-in scenario's name, or the URDF robot's (its scenario is scenario_from_urdf's)
     mode: str
     duration_s: float
     control_rate_hz: float
@@ -41,6 +41,17 @@ class BringupPlan:
     switching: str = "explicit"
     composed: bool = True  # the three nodes in one process (fxtsmc_tools.graph), else a process each
     real_time_factor: float = 1.0  # free mode: sim seconds per wall second
+    urdf: Path | None = None  # the robot's URDF file (plant and trajectory nodes); None: the scenario's robot
+    params_file: Path | None = None  # the controller's parameters; None: the scenario robot's (params_file_for)
+
+    def scenario_spec(self):
+        """The Scenario that runs (fxtsmc_sim.robot_source.scenario_of)."""
+        from fxtsmc_sim.robot_source import scenario_of
+
+        return scenario_of(self.scenario, urdf=self.urdf, params_file=self.params_file)
+
+    def controller_params_file(self) -> Path:
+        return self.params_file or params_file_for(self.scenario)
 
     @property
     def expected_steps(self) -> int:
@@ -55,13 +66,15 @@ def default_bag_dir(scenario: str, root: Path = Path("bags")) -> Path:
 
 def node_parameters(plan: BringupPlan) -> dict[str, dict]:
     """{node name: {parameter: value}} that the plan sets on each node (the controller's gains
-    come from the robot's params file, these after it)."""
+    come from the robot's params file, these after it). A URDF robot's plant and trajectory get
+    its `urdf` (their `scenario` then reads the robot's name) instead of `scenario`."""
+    robot = {"urdf": str(plan.urdf)} if plan.urdf is not None else {"scenario": plan.scenario}
     return {
-        "fxtsmc_trajectory": {"scenario": plan.scenario, "time_grid_hz": plan.physics_rate_hz,
+        "fxtsmc_trajectory": {**robot, "time_grid_hz": plan.physics_rate_hz,
                               "control_rate_hz": plan.control_rate_hz, "horizon_s": plan.duration_s},
         "fxtsmc_controller": {"law": plan.law, "switching": plan.switching,
                               "control_period_s": 1.0 / plan.control_rate_hz},
-        "fxtsmc_plant": {"scenario": plan.scenario, "mode": plan.mode, "duration_s": plan.duration_s,
+        "fxtsmc_plant": {**robot, "mode": plan.mode, "duration_s": plan.duration_s,
                          "physics_rate_hz": plan.physics_rate_hz, "control_rate_hz": plan.control_rate_hz,
                          "autostart": False,
                          # recorded: state 0 waits until the plant's own writer has matched the recorder too
@@ -307,7 +320,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         nodes_file = tempfile.NamedTemporaryFile("w", prefix="fxtsmc-nodes-", suffix=".yaml")
         nodes_file.write(nodes_params_yaml(plan))
         nodes_file.flush()
-        for name, argv in node_commands(plan, params_file_for(plan.scenario), Path(nodes_file.name)):
+        for name, argv in node_commands(plan, plan.controller_params_file(), Path(nodes_file.name)):
             group.start(name, gated(argv), stdin=subprocess.PIPE)
         if watcher_nice:
             os.nice(watcher_nice)  # before rclpy starts this process's DDS threads: they inherit it
@@ -325,13 +338,13 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         from fxtsmc_msgs_py.loop_executor import watcher_executor
         from fxtsmc_sim.free_running import figures_from_status
         from fxtsmc_sim.metrics import MetricsAccumulator
-        from fxtsmc_sim.scenarios import get_scenario
         from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
 
-        accumulator = MetricsAccumulator(get_scenario(plan.scenario).robot.n_joints)
+        robot = plan.scenario_spec().robot
+        n_joints = robot.n_joints
+        accumulator = MetricsAccumulator(n_joints)
         # the layout of the law it starts with; a law set at run time is followed (wire.BlocksDecoder)
-        decode = wire.BlocksDecoder(wire.diagnostics_layout(get_scenario(plan.scenario).robot.n_joints, plan.law,
-                                                            plan.switching))
+        decode = wire.BlocksDecoder(wire.diagnostics_layout(n_joints, plan.law, plan.switching))
         others_here = participants_in_domain(int(os.environ.get("ROS_DOMAIN_ID", "0")), MAX_PARTICIPANTS)
         init_rclpy()
         node = Node(BRINGUP_NODE)
@@ -465,7 +478,8 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
             sys.stderr.write(recorder_log.read().decode(errors="replace"))
         recorder_log.close()
     result = {
-        "scenario": plan.scenario, "mode": plan.mode,
+        "scenario": plan.scenario, "robot": robot.name, "urdf": None if plan.urdf is None else str(plan.urdf),
+        "params_file": str(plan.controller_params_file()), "mode": plan.mode,
         "control_rate_hz": plan.control_rate_hz, "physics_rate_hz": plan.physics_rate_hz,
         "duration_s": plan.duration_s, "steps": state["steps"], "exit_codes": codes, "subscribers": subscribers,
         "bag": None if plan.bag_dir is None else str(plan.bag_dir),

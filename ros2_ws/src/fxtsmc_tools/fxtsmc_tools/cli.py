@@ -4,6 +4,7 @@
     fxtsmc simulate --scenario paper68 --continuous [--solver rk45|rk4] [--max-step S] [--rtol R]
                     [--zero-crossing] [--json]
     fxtsmc bringup --scenario paper68 [--mode lockstep|free [--real-time-factor F]] [--separate] [--duration S] [--json]
+    fxtsmc simulate|bringup --urdf FILE --params gains.yaml [...]   (any URDF robot, instead of --scenario)
     fxtsmc report BAG [--json] [--plots DIR] [--scenario NAME]
     fxtsmc simulate --scenario paper68 [--law NAME] [--switching explicit|boundary_layer|implicit]
     fxtsmc bringup --scenario paper68 [--law NAME] [--switching VARIANT]
@@ -176,13 +177,45 @@ def _resolve_control_rate(args: argparse.Namespace) -> None:
             args.control_rate = RUN_CONTROL_RATE_HZ
 
 
-def _scenario_and_duration(args: argparse.Namespace, parser: argparse.ArgumentParser, *, in_process: bool = True):
-    """The scenario and horizon of a run, checked by run_problem; argparse's error otherwise."""
-    from fxtsmc_sim.scenarios import get_scenario
+DESIGN_HINT = "`fxtsmc design --urdf FILE --out gains.yaml` writes one, then pass --params gains.yaml"
 
+
+def analytic_model_refusal(what_needs: str, robot: str) -> str:
+    """The one refusal of what needs a robot's analytic model (H, C, g in closed form);
+    `what_needs` says what, with its verb ("--continuous needs")."""
+    from fxtsmc_robots.robots import ROBOTS
+
+    having = ", ".join(r.name for r in ROBOTS.values() if r.analytic_model is not None)
+    return f"{what_needs} the analytic model, which only {having} has, not {robot}"
+
+
+def run_scenario(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    """The scenario of --scenario NAME or --urdf FILE (fxtsmc_sim.robot_source.scenario_of),
+    the robot's controller parameters from --params FILE when given (required with --urdf),
+    and the file checked (robot_gains.controller_config); argparse's error otherwise."""
+    from fxtsmc_controller.robot_gains import controller_config
+    from fxtsmc_sim.robot_source import scenario_of
+
+    if args.urdf is not None and args.params is None:
+        parser.error(f"--urdf needs --params FILE, the controller's parameters for the robot's joints: {DESIGN_HINT}")
+    try:
+        scenario = scenario_of(args.scenario, urdf=args.urdf, params_file=args.params)
+    except ValueError as error:  # an unusable URDF, or a joint too narrow for scenario_from_urdf
+        parser.error(f"--urdf: {error}")
+    try:
+        controller_config(scenario.robot)
+    except (OSError, ValueError) as error:
+        path = str(scenario.robot.params_file)
+        reason = str(error.strerror if isinstance(error, OSError) and error.strerror else error)
+        parser.error(f"--params {reason if reason.startswith(path) else f'{path}: {reason}'}")
+    return scenario
+
+
+def _scenario_and_duration(args: argparse.Namespace, parser: argparse.ArgumentParser, *, in_process: bool = True):
+    """The scenario (run_scenario) and horizon of a run, checked by run_problem; argparse's error otherwise."""
     _resolve_control_rate(args)
 
-    scenario = get_scenario(args.scenario)
+    scenario = run_scenario(args, parser)
     duration = scenario.duration_s if args.duration is None else args.duration
     problem = run_problem(scenario.robot.n_joints, duration, args.control_rate, args.physics_rate,
                           in_process=in_process)
@@ -198,12 +231,14 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     from fxtsmc_tools.tables import metrics_table
 
+    if args.continuous and args.urdf is not None:
+        parser.error(analytic_model_refusal("--continuous needs", f"the URDF robot of {args.urdf}"))
     scenario, duration = _scenario_and_duration(args, parser, in_process=not args.continuous)
     if args.continuous:
-        if (args.law, args.switching) != ("fxtsmc", "explicit"):
+        if (args.law, args.switching) != (None, None):
             parser.error("--continuous evaluates the paper's law as printed; it takes no --law or --switching")
-        if scenario.robot.name != "arm3":
-            parser.error(f"--continuous needs the analytic model, which only arm3 has, not {scenario.robot.name}")
+        if scenario.robot.analytic_model is None:
+            parser.error(analytic_model_refusal("--continuous needs", scenario.robot.name))
         return _simulate_continuous(args, parser, scenario, duration)
     if (args.solver, args.max_step, args.rtol, args.zero_crossing) != ("rk45", 1e-4, 1e-3, False):
         parser.error("--solver, --max-step, --rtol and --zero-crossing need --continuous")
@@ -216,6 +251,7 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     wall = time.perf_counter() - start
     result = {
         "scenario": scenario.name,
+        **robot_facts(args, scenario),
         "control_rate_hz": args.control_rate,
         "physics_rate_hz": args.physics_rate,
         "duration_s": duration,
@@ -267,7 +303,7 @@ def _simulate_continuous(args, parser, scenario, duration) -> int:
     except SolverStalled as error:
         print(f"fxtsmc simulate --continuous: {error}", file=sys.stderr)
         return 1
-    result = {"scenario": scenario.name, "continuous": True, "sample_rate_hz": args.control_rate,
+    result = {"scenario": scenario.name, **robot_facts(args, scenario), "continuous": True, "sample_rate_hz": args.control_rate,
               "duration_s": duration, **tape_metrics(tape).as_dict(), **stats.as_dict()}
     if args.json:
         print(json.dumps(result))
@@ -279,6 +315,12 @@ def _simulate_continuous(args, parser, scenario, duration) -> int:
     print(f"wall time {stats.wall_time_s:.2f} s, {stats.rhs_evals} RHS evaluations, {stats.accepted_steps} "
           f"steps ({stats.rejected_steps} rejected, smallest {stats.min_step_s:.3g} s)")
     return 0
+
+
+def robot_facts(args: argparse.Namespace, scenario) -> dict:
+    """What a run's --json says of its robot: its name, the URDF (None: a built-in scenario's
+    robot) and the controller's params file."""
+    return {"robot": scenario.robot.name, "urdf": args.urdf, "params_file": str(scenario.robot.params_file)}
 
 
 def domain_argument(text: str) -> int | str:
@@ -329,13 +371,16 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         parser.error("--boundary-width and --inertia-bound are for simulate; through the graph, set the "
                      "controller's parameters (ros2 param set /fxtsmc_controller boundary_width ...)")
     _controller(args, scenario, parser)  # a law the robot cannot run is refused here, not in the node
+    # (and --law / --switching resolved: the params file's unless given)
     if args.real_time_factor is not None and args.mode != "free":
         parser.error("--real-time-factor paces a free-running plant; add --mode free (lockstep runs as fast "
                      "as the graph answers)")
     plan = BringupPlan(scenario=scenario.name, mode=args.mode, duration_s=duration,
                        control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate, bag_dir=bag_dir,
                        law=args.law, switching=args.switching, composed=not args.separate,
-                       real_time_factor=args.real_time_factor or 1.0)
+                       real_time_factor=args.real_time_factor or 1.0,
+                       urdf=None if args.urdf is None else Path(args.urdf),
+                       params_file=None if args.params is None else Path(args.params))
     if args.domain is not None:
         try:
             _join_domain(args.domain)
@@ -397,6 +442,14 @@ def law_for_scenario(name: str, scenario, switching):
 
 
 def _controller(args: argparse.Namespace, scenario, parser: argparse.ArgumentParser):
+    """The law of --law and --switching, each the params file's (law, switching) when not given."""
+    from fxtsmc_controller.laws import PAPER_LAW
+    from fxtsmc_controller.robot_gains import controller_config
+    from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS
+
+    in_file = controller_config(scenario.robot).parameters
+    args.law = args.law or in_file.get("law", PAPER_LAW)
+    args.switching = args.switching or in_file.get("switching", SWITCHING_VARIANTS[0])
     try:
         return law_for_scenario(args.law, scenario, _switching(args, scenario, parser))
     except ValueError as error:
@@ -409,8 +462,10 @@ def _switching(args: argparse.Namespace, scenario, parser: argparse.ArgumentPars
     from fxtsmc_controller.robot_gains import controller_config
     from fxtsmc_controller.sampled_law import Switching
 
-    bound = controller_config(scenario.robot.name).inertia_bound if args.inertia_bound is None else args.inertia_bound
-    options = {} if args.boundary_width is None else {"boundary_width": args.boundary_width}
+    config = controller_config(scenario.robot)
+    bound = config.inertia_bound if args.inertia_bound is None else args.inertia_bound
+    boundary_width = config.parameters.get("boundary_width") if args.boundary_width is None else args.boundary_width
+    options = {} if boundary_width is None else {"boundary_width": boundary_width}
     try:
         switching = Switching(args.switching, period_s=1.0 / args.control_rate, inertia_bound=bound, **options)
         switching.sampler(scenario.robot.n_joints)  # its checks against the robot, before the run
@@ -446,8 +501,21 @@ def add_duration_argument(command: argparse.ArgumentParser, what: str = "simulat
                               f"{MAX_PHYSICS_STEPS:.3g} physics steps and, in process, what fits the memory budget")
 
 
+def add_robot_arguments(command: argparse.ArgumentParser, scenarios) -> None:
+    """--scenario NAME or --urdf FILE (exactly one), and --params FILE (run_scenario reads them)."""
+    robot = command.add_mutually_exclusive_group(required=True)
+    robot.add_argument("--scenario", choices=sorted(scenarios), help="a built-in scenario (fxtsmc_sim.scenarios)")
+    robot.add_argument("--urdf", metavar="FILE",
+                       help="any fixed-base URDF instead: its revolute joints controlled, prismatic ones held, "
+                            "the scenario by scenario_from_urdf's rule (q_d mid-range, e(0) = ±10°); needs --params")
+    command.add_argument("--params", metavar="FILE",
+                         help="the controller's params file (gains, torque_limit, inertia_bound, law, switching); "
+                              "required with --urdf (fxtsmc design writes one), else it replaces the robot's "
+                              "default file")
+
+
 def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
-    command.add_argument("--scenario", required=True, choices=sorted(scenarios))
+    add_robot_arguments(command, scenarios)
     add_rate_arguments(command, control_rate_hz=RUN_CONTROL_RATE_HZ)  # one default for both: the same tables
     command.set_defaults(control_rate=None)  # resolved by _resolve_control_rate (--continuous has its own)
     add_duration_argument(command)
@@ -455,12 +523,13 @@ def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
     from fxtsmc_controller.laws import LAW_NAMES
     from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS
 
-    command.add_argument("--law", choices=LAW_NAMES, default=LAW_NAMES[0],
-                         help="the control law (default: the paper's, fxtsmc)")
-    command.add_argument("--switching", choices=SWITCHING_VARIANTS, default=SWITCHING_VARIANTS[0],
-                         help="how fxtsmc samples its switching term (default: explicit, as printed)")
+    command.add_argument("--law", choices=LAW_NAMES, default=None,
+                         help="the control law (default: the params file's law, else the paper's, fxtsmc)")
+    command.add_argument("--switching", choices=SWITCHING_VARIANTS, default=None,
+                         help="how fxtsmc samples its switching term (default: the params file's, else "
+                              "explicit, as printed)")
     command.add_argument("--boundary-width", type=positive_number, default=None, metavar="RAD_S",
-                         help="φ of --switching boundary_layer (default 0.05)")
+                         help="φ of --switching boundary_layer (default: the params file's, else 0.05)")
     command.add_argument("--inertia-bound", type=_number_list, default=None, metavar="M1,M2,...",
                          help="m̂ per joint of --switching implicit, kg·m² (default: the robot's, robot_gains)")
 

@@ -263,7 +263,9 @@ def build_parser() -> argparse.ArgumentParser:
     from fxtsmc_tools.cli import add_rate_arguments, output_folder, whole_number
 
     parser = argparse.ArgumentParser(prog="fxtsmc compare", description=__doc__.strip().splitlines()[1].strip())
-    parser.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
+    robot = parser.add_mutually_exclusive_group(required=True)
+    robot.add_argument("--scenario", choices=sorted(SCENARIOS))
+    robot.add_argument("--urdf", metavar="FILE", help="refused: the comparison laws need arm3's analytic model")
     add_rate_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     parser.add_argument("--plots", type=output_folder, metavar="DIR",
@@ -309,10 +311,12 @@ def _delay_study(args, scenario, parser: argparse.ArgumentParser) -> int:
 def main(argv: list[str] | None = None) -> int:
     from fxtsmc_sim.scenarios import get_scenario
 
-    from fxtsmc_tools.cli import run_problem
+    from fxtsmc_tools.cli import analytic_model_refusal, run_problem
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.urdf is not None:
+        parser.error(analytic_model_refusal("the comparison laws need", f"the URDF robot of {args.urdf}"))
     scenario = get_scenario(args.scenario)
     problem = run_problem(scenario.robot.n_joints, scenario.duration_s, args.control_rate, args.physics_rate)
     if problem:
@@ -333,8 +337,8 @@ def main(argv: list[str] | None = None) -> int:
         for path in [] if args.json else result.get("figures", []):
             print(f"figure: {path}")
         return 0
-    if scenario.robot.name != "arm3":
-        parser.error(f"the comparison laws have the exact model of arm3 only, not of {scenario.robot.name}")
+    if scenario.robot.analytic_model is None:
+        parser.error(analytic_model_refusal("the comparison laws need", scenario.robot.name))
     if args.delay_study:
         return _delay_study(args, scenario, parser)
     result = compare(scenario, args.control_rate, args.physics_rate, args.plots)

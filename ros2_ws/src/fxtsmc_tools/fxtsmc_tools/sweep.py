@@ -3,6 +3,7 @@ errors and perturbations, or both) across all cores or a Dask cluster; one table
 
     fxtsmc sweep --scenario paper68 --monte-carlo 200 --seed 0 --initial-error-deg 100 --out DIR
     fxtsmc sweep --scenario paper68 --grid lambda_diag=50,100,200 --grid k_s=35,100 --out DIR
+    fxtsmc sweep --urdf FILE --params gains.yaml --monte-carlo 20 --out DIR   (any URDF robot)
     fxtsmc sweep ... --executor local|dask-local [--workers N] | --executor dask --scheduler tcp://HOST:PORT
 
 A sweep is a pure list of frozen `RunSpec`s, deterministic from the seed: Monte-Carlo draw j
@@ -48,12 +49,15 @@ CONVERGED_BY_S = 2.0  # the start of the RMSE window of Tables 1-2 (fxtsmc_sim.m
 
 @dataclasses.dataclass(frozen=True)
 class SweepSettings:
-    """What every run of a sweep shares: the scenario and the simulation's rates and horizon."""
+    """What every run of a sweep shares: the scenario (a built-in one's name, or a URDF robot's
+    with its file, fxtsmc_sim.robot_source) and the simulation's rates and horizon."""
 
     scenario: str
     control_rate_hz: float
     physics_rate_hz: float
     duration_s: float
+    urdf: str | None = None  # the robot's URDF file; None: the built-in scenario's robot
+    params_file: str | None = None  # the controller's params file; None: the robot's default
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +69,7 @@ class RunSpec:
     draw               Monte-Carlo draw j, the spawn key of its SeedSequence (None in a pure grid)
     initial_error_rad  e(0), rad; the scenario's own unless drawn
     perturbation_seed  seed of `SmoothPerturbation.seeded`; None: the scenario's τ_p
-    gains              ((name, values), ...) replacing fields of the paper's `Gains`
+    gains              ((name, values), ...) replacing fields of the robot's `Gains` (its params file's)
     """
 
     index: int
@@ -114,11 +118,12 @@ def parse_grid(items: list[str]) -> dict[str, list[tuple[float, ...]]]:
     return grid
 
 
-def _resolve_gains(overrides: dict[str, tuple[float, ...]]):
-    """The paper's `Gains` with `overrides` (a single number fills every entry); GainError if invalid."""
+def _resolve_gains(overrides: dict[str, tuple[float, ...]], base=None):
+    """`base` (default the paper's `Gains`) with `overrides` (a single number fills every entry);
+    GainError if invalid."""
     from fxtsmc_controller.gains import Gains
 
-    base = Gains()
+    base = Gains() if base is None else base
     changes = {}
     for name, values in overrides.items():
         size = getattr(base, name).size
@@ -142,6 +147,7 @@ def build_sweep(
     per joint (Remark 8 / eq. 69 have |e_i(0)| = 100°), then the perturbation seed. Run index
     = grid point · draws + j. SweepError for a sweep that makes no sense."""
     from fxtsmc_controller.gains import GainError
+    from fxtsmc_controller.robot_gains import controller_config
 
     grid = grid or {}
     if monte_carlo is not None:
@@ -167,7 +173,7 @@ def build_sweep(
     gain_points = []
     for point in points:
         try:
-            _resolve_gains(point)
+            _resolve_gains(point, controller_config(scenario.robot).gains)
         except GainError as error:
             raise SweepError(f"--grid {point}: {error}") from None
         gain_points.append(tuple((name, tuple(values)) for name, values in point.items()))
@@ -196,9 +202,10 @@ def build_sweep(
 def spec_scenario(settings: SweepSettings, spec: RunSpec):
     """The scenario of one run: q(0) = q_d(0) + e(0) at rest, and its τ_p."""
     from fxtsmc_sim.perturbation import SmoothPerturbation
-    from fxtsmc_sim.scenarios import get_scenario
+    from fxtsmc_sim.robot_source import scenario_of
 
-    scenario = get_scenario(settings.scenario)
+    scenario = scenario_of(None if settings.urdf else settings.scenario, urdf=settings.urdf,
+                           params_file=settings.params_file)
     q_d0 = scenario.reference.sample(0.0).q_d
     perturbation = scenario.perturbation
     if spec.perturbation_seed is not None:
@@ -216,12 +223,14 @@ def _per_joint(prefix: str, values) -> dict:
 def run_spec(settings: SweepSettings, spec: RunSpec) -> dict:
     """Run one spec in this process; one flat row: spec columns, then `tape_metrics` columns,
     then settled / converged (see the module docstring)."""
+    from fxtsmc_controller.robot_gains import controller_config
     from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.metrics import tape_metrics
 
+    scenario = spec_scenario(settings, spec)
     tape = run_closed_loop(
-        scenario=spec_scenario(settings, spec), control_rate_hz=settings.control_rate_hz,
-        physics_rate_hz=settings.physics_rate_hz, gains=_resolve_gains(dict(spec.gains)),
+        scenario=scenario, control_rate_hz=settings.control_rate_hz, physics_rate_hz=settings.physics_rate_hz,
+        gains=_resolve_gains(dict(spec.gains), controller_config(scenario.robot).gains),
         duration_s=settings.duration_s,
     )
     metrics = tape_metrics(tape)
@@ -408,14 +417,14 @@ def write_summary_figure(rows: list[dict], path: Path, *, title: str = "") -> Pa
 def build_parser() -> argparse.ArgumentParser:
     from fxtsmc_sim.scenarios import SCENARIOS
 
-    from fxtsmc_tools.cli import add_duration_argument, add_rate_arguments, output_folder, positive_number, whole_number
+    from fxtsmc_tools.cli import (add_duration_argument, add_rate_arguments, add_robot_arguments, output_folder,
+                                  positive_number, whole_number)
 
     parser = argparse.ArgumentParser(prog="fxtsmc sweep",
                                      description="many in-process runs of one scenario, one table of metrics",
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog="\n".join(__doc__.strip().splitlines()[2:6]))
-    parser.add_argument("--scenario", required=True, choices=sorted(SCENARIOS),
-                        help="reference, perturbation and (unless drawn) initial state of every run")
+    add_robot_arguments(parser, SCENARIOS)  # the scenario (or URDF) of every run: reference, τ_p, initial state
     parser.add_argument("--grid", action="append", default=[], metavar="GAIN=V1,V2,...",
                         help="gain values to sweep (a number fills every entry, a:b:c is per joint); "
                              "repeat for a product grid")
@@ -461,7 +470,8 @@ def main(argv: list[str] | None = None) -> int:
     except SweepError as error:
         parser.error(str(error))
     settings = SweepSettings(scenario=scenario.name, control_rate_hz=args.control_rate,
-                             physics_rate_hz=args.physics_rate, duration_s=duration)
+                             physics_rate_hz=args.physics_rate, duration_s=duration, urdf=args.urdf,
+                             params_file=args.params)
     progress = not args.no_progress
     start = time.perf_counter()
     try:

@@ -443,6 +443,7 @@ def _jsonable(value):
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fxtsmc theory", description=__doc__.strip().splitlines()[0])
     parser.add_argument("--gains", metavar="FILE", help="YAML of gains or a ROS params file (default: the paper's)")
+    parser.add_argument("--urdf", metavar="FILE", help="refused: the bounds need arm3's analytic model")
     parser.add_argument("--json", action="store_true", help="print one JSON object, quantities by name")
     parser.add_argument("--samples", type=int, default=200_000, help="sampled arm states (default 200000)")
     parser.add_argument("--margin", type=float, default=DEFAULT_MARGIN,
@@ -462,6 +463,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.urdf is not None:
+        from fxtsmc_tools.cli import analytic_model_refusal
+
+        parser.error(analytic_model_refusal("Theorem 1's bounds (16)-(22) need", f"the URDF robot of {args.urdf}"))
     try:
         if args.samples < 1:
             raise UsageError(f"--samples must be at least 1, got {args.samples}")
