@@ -10,6 +10,7 @@ import ast
 import os
 from pathlib import Path
 
+import pybullet_data
 import pytest
 import yaml
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
@@ -21,6 +22,9 @@ from fxtsmc_msgs_py.parameter_table import check_value
 from fxtsmc_sim.node_parameters import PLANT_PARAMETERS, TRAJECTORY_PARAMETERS
 from fxtsmc_sim.scenarios import SCENARIOS
 from fxtsmc_tools.bringup import BringupPlan, node_parameters, params_file_for
+
+PANDA_URDF = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
+PANDA_GAINS = Path(__file__).with_name("panda_test_gains.yaml")
 
 LAUNCH_FILES = ("paper68_lockstep.launch.py", "free_running.launch.py", "robot.launch.py")
 TABLES = {"fxtsmc_plant": {spec.name: spec for spec in PLANT_PARAMETERS},
@@ -82,15 +86,31 @@ def value_of(node: ast.expr, constants: dict, arguments: dict):
         return None
 
 
+def assigned(tree: ast.Module, name: str) -> ast.expr | None:
+    """The value last assigned to `name` anywhere in the file (a local of the launch function)."""
+    values = [node.value for node in ast.walk(tree) if isinstance(node, ast.Assign) and len(node.targets) == 1
+              and isinstance(node.targets[0], ast.Name) and node.targets[0].id == name]
+    return values[-1] if values else None
+
+
 def nodes(tree: ast.Module) -> list[dict]:
-    """Every Node(...) call: package, executable, name, and its parameters' dict literals."""
+    """Every Node(...) call: package, executable, name, its parameters' dict literals ("dicts",
+    a name assigned one included) and the dicts of which one is given ("branches": the two
+    dicts of a `A if c else B` entry, e.g. the robot from `urdf` or from `scenario`)."""
     found = []
     for call in (node for node in ast.walk(tree) if called(node, "Node")):
         given = keywords(call)
         parameters = given["parameters"].elts if "parameters" in given else []
+        entries = [assigned(tree, entry.id) if isinstance(entry, ast.Name) else entry for entry in parameters]
+        branches = [branch for entry in entries if isinstance(entry, ast.IfExp)
+                    for branch in (entry.body, entry.orelse) if isinstance(branch, ast.Dict)]
         found.append({**{key: ast.literal_eval(given[key]) for key in ("package", "executable", "name")},
-                      "dicts": [entry for entry in parameters if isinstance(entry, ast.Dict)]})
+                      "dicts": [entry for entry in entries if isinstance(entry, ast.Dict)], "branches": branches})
     return found
+
+
+def keys_of(mapping: ast.Dict) -> set[str]:
+    return {ast.literal_eval(key) for key in mapping.keys if key is not None}
 
 
 def problems(entry: dict, name: str, value) -> list[str]:
@@ -149,7 +169,7 @@ def test_parameters_are_declared_with_accepted_values(launch_file):
     constants, arguments = module_constants(tree), launch_arguments(tree)
     found = []
     for entry in nodes(tree):
-        for mapping in entry["dicts"]:
+        for mapping in entry["dicts"] + entry["branches"]:
             for key, value in zip(mapping.keys, mapping.values):
                 if key is not None:  # a ** entry: its keys are checked where its dict is written
                     found += problems(entry, ast.literal_eval(key), value_of(value, constants, arguments))
@@ -161,14 +181,51 @@ def test_parameters_are_declared_with_accepted_values(launch_file):
     assert not found, f"{path.name}: {sorted(set(found))}"
 
 
+SCENARIO_PLAN = BringupPlan(scenario="paper68", mode="lockstep", duration_s=10.0, control_rate_hz=1000.0,
+                            physics_rate_hz=10000.0, bag_dir=None)
+URDF_PLAN = BringupPlan(scenario="panda", mode="lockstep", duration_s=10.0, control_rate_hz=1000.0,
+                        physics_rate_hz=10000.0, bag_dir=None, urdf=PANDA_URDF, params_file=PANDA_GAINS)
+
+
 def test_each_node_gets_what_bringup_gives_it(launch_file):
-    """The parameter names each node gets are bring-up's (node_parameters), less its own."""
+    """The parameter names each node gets are bring-up's (node_parameters), less its own: with
+    a branch that gives `urdf`, those of bring-up's plan of a URDF robot, else of a scenario."""
     path, tree = launch_file
-    plan = BringupPlan(scenario="paper68", mode="lockstep", duration_s=10.0, control_rate_hz=1000.0,
-                       physics_rate_hz=10000.0, bag_dir=None)
-    expected = node_parameters(plan)
     for entry in nodes(tree):
-        given = {ast.literal_eval(key) for mapping in entry["dicts"] for key in mapping.keys if key is not None}
-        wanted = set(expected[entry["name"]]) - BRINGUP_ONLY
-        assert wanted <= given, f"{path.name}: {entry['name']} lacks {wanted - given}"
-        assert given - wanted <= BRINGUP_ONLY | {"real_time_factor"}, f"{path.name}: {entry['name']}: {given - wanted}"
+        always = set().union(*map(keys_of, entry["dicts"]))
+        for branch in entry["branches"] or [ast.Dict(keys=[], values=[])]:
+            given = always | keys_of(branch)
+            plan = URDF_PLAN if "urdf" in given else SCENARIO_PLAN
+            wanted = set(node_parameters(plan)[entry["name"]]) - BRINGUP_ONLY
+            assert wanted <= given, f"{path.name}: {entry['name']} lacks {wanted - given}"
+            assert given - wanted <= BRINGUP_ONLY | {"real_time_factor"}, f"{path.name}: {entry['name']}: {given - wanted}"
+
+
+def test_bringup_gives_a_urdf_robot_to_the_plant_and_trajectory_and_its_file_to_the_controller():
+    """A URDF plan: `urdf` and no `scenario` (it then reads the robot's name) on the plant and
+    the trajectory; the controller reads the plan's params file."""
+    given = node_parameters(URDF_PLAN)
+    for node in ("fxtsmc_plant", "fxtsmc_trajectory"):
+        assert given[node]["urdf"] == str(PANDA_URDF) and "scenario" not in given[node]
+    assert "urdf" not in given["fxtsmc_controller"]
+    assert URDF_PLAN.controller_params_file() == PANDA_GAINS
+    assert SCENARIO_PLAN.controller_params_file() == params_file_for("paper68")
+
+
+def test_robot_launch_takes_a_urdf_with_a_params_file():
+    """robot.launch.py: `urdf` and `params_file` arguments (empty by default: the scenario's robot
+    and its gains file), `urdf` given to the plant and the trajectory in place of `scenario`, and
+    a refusal of urdf without params_file that says how to get one."""
+    path = launch_path("robot.launch.py")
+    tree = ast.parse(path.read_text(), str(path))
+    arguments = launch_arguments(tree)
+    assert arguments["urdf"]["default"] is None and arguments["params_file"]["default"] is None  # ""
+    for entry in nodes(tree):
+        branches = [keys_of(branch) for branch in entry["branches"]]
+        if entry["name"] == "fxtsmc_controller":
+            assert branches == []
+        else:
+            assert branches == [{"urdf"}, {"scenario"}], entry["name"]
+    refusals = [ast.literal_eval(node.exc.args[0]) for node in ast.walk(tree)
+                if isinstance(node, ast.Raise) and called(node.exc, "RuntimeError")]
+    assert any("params_file" in text and "fxtsmc design --urdf" in text for text in refusals), refusals
