@@ -32,8 +32,9 @@ from fxtsmc_controller.parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py.parameter_table import ParameterSpec, check_value, check_values, descriptor
 from fxtsmc_sim.node_parameters import (
-    PLANT_PARAMETERS, TRAJECTORY_PARAMETERS, mode_rule, plant_rates_rule,
+    PLANT_PARAMETERS, TRAJECTORY_PARAMETERS, mode_rule, plant_rates_rule, scenario_conflict,
 )
+from fxtsmc_sim.robot_source import source_problem
 from fxtsmc_sim.scenarios import SCENARIOS
 
 NODE_TIMEOUT = "30"  # s, --timeout of ros2param's verbs: how long each CLI process looks for the node
@@ -59,9 +60,24 @@ def test_every_table_declares_each_name_once_and_its_defaults_pass_its_own_check
 
 def test_read_only_is_what_a_running_node_could_not_honour():
     plant_read_only = {s.name for s in PLANT_PARAMETERS if s.read_only}
-    assert plant_read_only == {"scenario", "physics_rate_hz", "control_rate_hz", "mode", "duration_s",
-                               "clock_rate_hz", "min_subscribers", "autostart"}
-    assert {s.name for s in TRAJECTORY_PARAMETERS if s.read_only} == {"scenario", "time_grid_hz", "control_rate_hz"}
+    assert plant_read_only == {"scenario", "urdf", "robot_description", "physics_rate_hz", "control_rate_hz", "mode",
+                               "duration_s", "clock_rate_hz", "min_subscribers", "autostart"}
+    assert {s.name for s in TRAJECTORY_PARAMETERS if s.read_only} == {
+        "scenario", "urdf", "robot_description", "time_grid_hz", "control_rate_hz"}
+
+
+def test_with_a_urdf_the_scenario_reads_the_robots_name_and_takes_no_other():
+    """The pure rules behind declare_scenario_table (the nodes' refusals: tests/test_urdf_graph.py)."""
+    assert source_problem("", "") is None and source_problem("/a/panda.urdf", None) is None
+    assert source_problem("/a/panda.urdf", "<robot/>").startswith("urdf, robot_description: give the robot one way")
+    assert source_problem("<robot/>", "").startswith("urdf: expected a URDF file's path")
+    assert source_problem("", "/a/panda.urdf").startswith("robot_description: expected the URDF's XML text")
+    assert scenario_conflict("panda", "panda", "urdf") is None
+    assert scenario_conflict("paper68", "panda", "urdf").startswith(
+        "scenario: 'paper68' conflicts with urdf, whose robot 'panda' has its own scenario")
+    for table in (PLANT_PARAMETERS, TRAJECTORY_PARAMETERS):  # the description says how it reads
+        assert "with urdf or robot_description given it reads the robot's name" in {
+            s.name: s for s in table}["scenario"].description
 
 
 def test_descriptors_come_from_the_table():
