@@ -1,10 +1,10 @@
 # Test gains for pybullet_data's Franka Panda (franka_panda/panda.urdf, its seven arm joints),
 # for the tests that run it through the graph and in process (tests/test_urdf_graph.py,
-# tests/test_urdf_cli.py). They
-# are config/iiwa7.yaml's hand-scaled gains of the paper's form on the Panda's joints, with its
-# URDF effort limits (87 N·m, 12 N·m on the wrist) as the torque limit: the bit-for-bit equality
-# of the lockstep graph and the in-process loop holds for any gains, so these are not tuned for
-# the Panda and say nothing about how well it tracks (`fxtsmc design --urdf FILE` proposes those).
+# tests/test_urdf_cli.py). They are config/iiwa7.yaml's hand-scaled gains of the paper's form on
+# the Panda's joints, with its URDF effort limits (87 N·m, 12 N·m on the wrist) as the torque
+# limit: the bit-for-bit equality of the lockstep graph and the in-process loop holds for any
+# gains, so these are not tuned for the Panda and say nothing about how well it tracks (its wrist
+# does not settle with them; `fxtsmc design --urdf FILE` proposes gains for a robot).
 fxtsmc_controller:
   ros__parameters:
     joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
