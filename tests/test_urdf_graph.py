@@ -117,9 +117,13 @@ def test_the_plant_takes_the_urdf_text_as_robot_description_as_it_takes_the_file
         "robot_description": PANDA_URDF.read_text(), "min_subscribers": 1}}}))
     from_text = _plant_state_0(node, executor, ros_env, PANDA_URDF.parent, tmp_path / "from_text.log",
                                "--params-file", str(params))
+    # On the command line (`-p robot_description:="$(cat FILE)"`) rcl reads the text as YAML, which
+    # folds it into one line; robot_from_urdf's copy puts an element on each line again for PyBullet.
+    from_argument = _plant_state_0(node, executor, ros_env, PANDA_URDF.parent, tmp_path / "from_argument.log",
+                                   "-p", f"robot_description:={PANDA_URDF.read_text()}", "-p", "min_subscribers:=1")
     from_file = _plant_state_0(node, executor, ros_env, tmp_path, tmp_path / "from_file.log",
                                "-p", f"urdf:={PANDA_URDF}", "-p", "min_subscribers:=1")
-    assert from_text == from_file
+    assert from_text == from_file and from_argument == from_file
     names, position, scenario = from_file
     assert names == PANDA_JOINTS and scenario == "panda"
     assert position == PANDA.q0.tolist()  # PyBullet's reset to q(0), read back

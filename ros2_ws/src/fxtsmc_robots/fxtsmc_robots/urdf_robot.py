@@ -92,7 +92,8 @@ def _write_private_copy(root, robot_name: str) -> Path:
     if _temporary_folder is None:
         _temporary_folder = Path(tempfile.mkdtemp(prefix="fxtsmc_urdf_"))
         atexit.register(shutil.rmtree, _temporary_folder, ignore_errors=True)
-    text = ElementTree.tostring(root, encoding="unicode")
+    ElementTree.indent(root)  # one element a line: PyBullet's parser fails on a URDF folded into one line
+    text = ElementTree.tostring(root, encoding="unicode")  # (as `-p robot_description:=...` folds it: YAML)
     path = _temporary_folder / f"{robot_name}-{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
     if not path.exists():
         path.write_text(text)

@@ -76,10 +76,14 @@ class PyBulletPlant:
         self.time_step = 1.0 / physics_rate_hz
         pybullet.setGravity(0.0, 0.0, -gravity, physicsClientId=cid)
         pybullet.setTimeStep(self.time_step, physicsClientId=cid)
-        self._body = pybullet.loadURDF(
-            str(urdf_path), useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
-            physicsClientId=cid,
-        )
+        try:
+            self._body = pybullet.loadURDF(
+                str(urdf_path), useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=cid,
+            )
+        except pybullet.error as error:  # what urdf_robot's checks could not foresee
+            pybullet.disconnect(physicsClientId=cid)
+            raise ValueError(f"PyBullet cannot load {urdf_path} ({error}; its own messages above say why)") from None
         by_name = {
             pybullet.getJointInfo(self._body, j, physicsClientId=cid)[1].decode(): j
             for j in range(pybullet.getNumJoints(self._body, physicsClientId=cid))

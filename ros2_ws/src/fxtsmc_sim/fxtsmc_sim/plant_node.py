@@ -67,7 +67,9 @@ from fxtsmc_msgs_py.node_main import spin_node
 from fxtsmc_msgs_py.parameter_table import ParameterError, check_values, integers_as_floats
 from fxtsmc_sim.free_running import APPLIED, STALE, FreeRunStats, RealTimePace, status_values
 from fxtsmc_sim.perturbation import perturbation_table
-from fxtsmc_sim.node_parameters import PLANT_PARAMETERS, declare_scenario_table, mode_rule, plant_rates_rule
+from fxtsmc_sim.node_parameters import (
+    PLANT_PARAMETERS, ROBOT_SOURCES, declare_scenario_table, mode_rule, plant_rates_rule,
+)
 from fxtsmc_sim.plant import PyBulletPlant
 
 HANDSHAKE_PERIOD_S = 0.01  # wall; how often the plant checks matching and answer timeouts
@@ -100,7 +102,11 @@ class PlantNode(Node):
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PLANT_PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         robot = self._scenario.robot
-        self._plant = PyBulletPlant.of_robot(robot, physics_rate_hz)
+        try:
+            self._plant = PyBulletPlant.of_robot(robot, physics_rate_hz)
+        except ValueError as error:  # a URDF that passed urdf_robot's checks, which PyBullet still refuses
+            source = next((name for name in ROBOT_SOURCES if values[name]), "scenario")
+            raise ParameterError(f"{source}: {error}") from None
         self._plant.reset(self._scenario.q0, self._scenario.q_dot0)
         self._tau_p_first, self._tau_p_table = 0, np.empty((0, robot.n_joints))  # τ_p from that step on
         self._bad_commands = 0
