@@ -51,6 +51,9 @@ class BringupPlan:
         return scenario_of(self.scenario, urdf=self.urdf, params_file=self.params_file)
 
     def controller_params_file(self) -> Path:
+        """The controller's params file: the plan's, else the built-in scenario robot's."""
+        if self.params_file is None and self.urdf is not None:
+            raise ValueError(f"{self.urdf}: a URDF robot's bring-up needs params_file, the controller's gains")
         return self.params_file or params_file_for(self.scenario)
 
     @property
