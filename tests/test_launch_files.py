@@ -198,7 +198,8 @@ def test_each_node_gets_what_bringup_gives_it(launch_file):
             plan = URDF_PLAN if "urdf" in given else SCENARIO_PLAN
             wanted = set(node_parameters(plan)[entry["name"]]) - BRINGUP_ONLY
             assert wanted <= given, f"{path.name}: {entry['name']} lacks {wanted - given}"
-            assert given - wanted <= BRINGUP_ONLY | {"real_time_factor"}, f"{path.name}: {entry['name']}: {given - wanted}"
+            assert given - wanted <= BRINGUP_ONLY | {"real_time_factor"}, (
+                f"{path.name}: {entry['name']}: {given - wanted}")
 
 
 def test_bringup_gives_a_urdf_robot_to_the_plant_and_trajectory_and_its_file_to_the_controller():

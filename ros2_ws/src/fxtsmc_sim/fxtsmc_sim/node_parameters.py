@@ -2,9 +2,10 @@
 cross-field checks (tested without ROS; fxtsmc_msgs_py.parameter_table does the rest).
 
 Read-only is every parameter a running node could not honour: what builds the plant (scenario,
-urdf or robot_description, rates, mode), what only the start handshake reads (min_subscribers, autostart: `~/start` is
-the run-time route), the horizon a run ends at (a plant that has stopped does not restart when
-it is raised), and the trajectory's scenario and grids (the plant's rates). The
+urdf or robot_description, rates, mode), what only the start handshake reads (min_subscribers,
+autostart: `~/start` is the run-time route), the horizon a run ends at (a plant that has stopped
+does not restart when it is raised), and the trajectory's scenario, robot and grids (the plant's
+rates). The
 others are validated and applied: the plant reads them at every physics step or handshake
 tick, the trajectory node at every clock tick. A run-time parameter of the other stepping mode
 (the watchdog and the pace are free mode's, the republish timeout lockstep's) would do

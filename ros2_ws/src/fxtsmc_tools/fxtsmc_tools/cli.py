@@ -303,8 +303,9 @@ def _simulate_continuous(args, parser, scenario, duration) -> int:
     except SolverStalled as error:
         print(f"fxtsmc simulate --continuous: {error}", file=sys.stderr)
         return 1
-    result = {"scenario": scenario.name, **robot_facts(args, scenario), "continuous": True, "sample_rate_hz": args.control_rate,
-              "duration_s": duration, **tape_metrics(tape).as_dict(), **stats.as_dict()}
+    result = {"scenario": scenario.name, **robot_facts(args, scenario), "continuous": True,
+              "sample_rate_hz": args.control_rate, "duration_s": duration, **tape_metrics(tape).as_dict(),
+              **stats.as_dict()}
     if args.json:
         print(json.dumps(result))
         return 0
@@ -370,8 +371,8 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.boundary_width is not None or args.inertia_bound is not None:
         parser.error("--boundary-width and --inertia-bound are for simulate; through the graph, set the "
                      "controller's parameters (ros2 param set /fxtsmc_controller boundary_width ...)")
-    _controller(args, scenario, parser)  # a law the robot cannot run is refused here, not in the node
-    # (and --law / --switching resolved: the params file's unless given)
+    # A law the robot cannot run is refused here, not in the node; --law and --switching resolved.
+    _controller(args, scenario, parser)
     if args.real_time_factor is not None and args.mode != "free":
         parser.error("--real-time-factor paces a free-running plant; add --mode free (lockstep runs as fast "
                      "as the graph answers)")

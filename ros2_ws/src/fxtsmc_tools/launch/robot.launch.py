@@ -48,7 +48,8 @@ def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument("scenario", default_value="paper68", description="fxtsmc_sim.scenarios"),
         DeclareLaunchArgument("urdf", default_value="",
-                              description="any fixed-base URDF file instead of the scenario's robot (needs params_file)"),
+                              description="any fixed-base URDF file instead of the scenario's robot "
+                                          "(needs params_file)"),
         DeclareLaunchArgument("params_file", default_value="",
                               description="the controller's parameters; empty: the scenario robot's gains file"),
         DeclareLaunchArgument("mode", default_value="lockstep", choices=["lockstep", "free"]),
