@@ -200,3 +200,28 @@ def test_another_controller_can_close_the_loop():
                            duration_s=0.2, controller=hold_still)
     assert len(calls) == 200 and np.all(tape.tau == 0.0)
     assert abs(tape.q[-1, 1] - tape.q[0, 1]) > 0.01  # the shoulder moved without a controller
+
+
+def test_a_urdf_robot_without_a_params_file_runs_with_a_controller_of_its_own():
+    """A robot row from any URDF (here the Panda of pybullet_data) needs a params file only for
+    the default controller (its gains and torque limit): with a law of its own the loop runs
+    (as a gain designer checks a proposal before writing any file); without one it is refused,
+    naming the robot."""
+    import os
+
+    import pybullet_data
+
+    from fxtsmc_controller.laws import law_for_robot
+    from fxtsmc_robots.urdf_robot import robot_from_urdf
+    from fxtsmc_sim.scenarios import scenario_from_urdf
+
+    panda = robot_from_urdf(os.path.join(pybullet_data.getDataPath(), "franka_panda/panda.urdf"))
+    scenario = scenario_from_urdf(panda)
+    assert panda.params_file is None
+    law = law_for_robot(panda, gains=Gains.uniform(panda.n_joints), torque_limit=panda.effort_limits)
+    tape = run_closed_loop(scenario=scenario, control_rate_hz=1000, physics_rate_hz=1000, duration_s=0.05,
+                           controller=law)
+    assert tape.q.shape == (50, 7) and np.all(np.isfinite(tape.tau))
+    assert np.all(np.abs(tape.tau) <= np.array(panda.effort_limits))  # the law's saturation at the URDF's limits
+    with pytest.raises(ValueError, match="panda: no params file"):
+        run_closed_loop(scenario=scenario, control_rate_hz=1000, physics_rate_hz=1000, duration_s=0.05)
