@@ -251,7 +251,7 @@ def test_compare_json_has_every_law_and_the_figures(tmp_path):
     (["--scenario", "paper68", "--control-rate", "abc"], "expected a number, got 'abc'"),
     (["--scenario", "paper68", "--control-rate", "-5"], "expected a positive finite number"),
     (["--scenario", "paper68", "--control-rate", "3000", "--physics-rate", "10000"], "whole multiple"),
-    (["--control-rate", "1000"], "required: --scenario"),
+    (["--control-rate", "1000"], "one of the arguments --scenario --urdf is required"),
 ])
 def test_compare_bad_input_is_exit_2_without_traceback(args, message):
     result = compare_cli(*args)
