@@ -8,7 +8,7 @@ from PyBullet's `calculateMassMatrix` and `calculateInverseDynamics`.
 from __future__ import annotations
 
 import contextlib
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -80,58 +80,114 @@ def _movable_positions(cid: int, body: int, robot) -> tuple[list[int], dict[int,
     return controlled, held
 
 
-def sample_urdf_property_bounds(robot, n_samples: int = 20000, seed: int = 0,
-                                gravity: float = 9.81) -> PropertyBounds:
-    """λ_h, λ_H (Property 1), k_c (Property 3) and k_g (Property 4) of a RobotSpec, by sampling.
+class _ControlledBlock(NamedTuple):
+    """PyBullet's model of a RobotSpec's controlled joints, the held joints at rest where the
+    URDF loads them: H, C and g are the controlled joints' block, rows and entries."""
 
-    q is drawn uniformly within `robot.position_limits` ([−π, π] for a joint without finite
-    limits), shape (n_samples, n), as the first draw of `numpy.random.default_rng(seed)`; x
-    uniformly on the unit sphere after it. The robot's `held_joints` stay where the URDF loads
-    them, at rest (H, C and g are the controlled joints' block, rows and entries); every other
-    movable joint must be controlled. H(q) is PyBullet's calculateMassMatrix; g(q) is the inverse dynamics at
-    q̇ = q̈ = 0; C(q, x) (Christoffel form, c_ijk symmetric in i, j) is recovered column by column
-    by polarisation of the quadratic form Q(v) = C(q, v) v = ID(q, v, 0) − g(q):
-    C(q, x) e_j = (Q(x + e_j) − Q(x − e_j)) / 4. Same caveats as `robot.sample_property_bounds`:
-    sample estimates (λ_h an upper bound on the infimum, the others lower bounds on the suprema).
-    """
+    mass_matrix: Callable  # q (n,) -> H(q), (n, n)
+    inverse_dynamics: Callable  # q, q̇, q̈ (n,) each -> H(q) q̈ + C(q, q̇) q̇ + g(q), (n,); D excluded
+
+
+@contextlib.contextmanager
+def _controlled_block(robot, gravity: float):
+    """A `_ControlledBlock` for the time of the `with` (every movable joint controlled or held)."""
+    with _loaded(robot.urdf_path, gravity) as (cid, body):
+        controlled, held = _movable_positions(cid, body, robot)
+        size = len(controlled) + len(held)
+        block = np.ix_(controlled, controlled)
+
+        def full(values, held_value):  # the controlled joints' values, each held joint's held_value(rest)
+            vector = [0.0] * size
+            for i, value in zip(controlled, values):
+                vector[i] = value
+            for i, rest in held.items():
+                vector[i] = held_value(rest)
+            return vector
+
+        def mass_matrix(q):
+            return np.array(pybullet.calculateMassMatrix(body, full(q, float), physicsClientId=cid))[block]
+
+        def inverse_dynamics(q, v, a):
+            torques = pybullet.calculateInverseDynamics(
+                body, full(q, float), full(v, lambda _: 0.0), full(a, lambda _: 0.0), physicsClientId=cid)
+            return np.array(torques)[controlled]
+
+        yield _ControlledBlock(mass_matrix, inverse_dynamics)
+
+
+def _workspace_samples(robot, n_samples: int, seed: int) -> tuple[np.ndarray, np.random.Generator]:
+    """q uniform within `robot.position_limits` ([−π, π] for a joint without finite limits),
+    shape (n_samples, n): the first draw of `numpy.random.default_rng(seed)`, and the generator."""
     n = robot.n_joints
     limits = np.array(robot.position_limits or ((-np.pi, np.pi),) * n, dtype=float)
     unbounded = ~np.all(np.isfinite(limits), axis=1)
     limits[unbounded] = (-np.pi, np.pi)
     lower, upper = limits.T
     rng = np.random.default_rng(seed)
-    q = rng.uniform(lower, upper, size=(n_samples, n))
+    return rng.uniform(lower, upper, size=(n_samples, n)), rng
+
+
+def sample_urdf_property_bounds(robot, n_samples: int = 20000, seed: int = 0,
+                                gravity: float = 9.81) -> PropertyBounds:
+    """λ_h, λ_H (Property 1), k_c (Property 3) and k_g (Property 4) of a RobotSpec, by sampling.
+
+    q as `_workspace_samples` draws it; x uniformly on the unit sphere after it. The robot's
+    `held_joints` stay where the URDF loads them, at rest (`_controlled_block`). H(q) is
+    PyBullet's calculateMassMatrix; g(q) is the inverse dynamics at q̇ = q̈ = 0; C(q, x)
+    (Christoffel form, c_ijk symmetric in i, j) is recovered column by column by polarisation of
+    the quadratic form Q(v) = C(q, v) v = ID(q, v, 0) − g(q): C(q, x) e_j = (Q(x + e_j) −
+    Q(x − e_j)) / 4. Same caveats as `robot.sample_property_bounds`: sample estimates (λ_h an
+    upper bound on the infimum, the others lower bounds on the suprema).
+    """
+    n = robot.n_joints
+    q, rng = _workspace_samples(robot, n_samples, seed)
     x = rng.standard_normal((n_samples, n))
     x /= np.linalg.norm(x, axis=1, keepdims=True)
-    eye = np.eye(n)
+    eye, zero = np.eye(n), [0.0] * n
     lambda_h, lambda_H, k_c, k_g = np.inf, 0.0, 0.0, 0.0
-    with _loaded(robot.urdf_path, gravity) as (cid, body):
-        controlled, held = _movable_positions(cid, body, robot)
-        size = len(controlled) + len(held)
-        zero_all = [0.0] * size
-        block = np.ix_(controlled, controlled)
-
-        def full(values, rest):  # the controlled joints' values and the held joints' `rest`
-            vector = [0.0] * size
-            for i, value in zip(controlled, values):
-                vector[i] = value
-            for i, value in held.items():
-                vector[i] = rest(value)
-            return vector
-
-        def inverse_dynamics(q_full, v):
-            torques = pybullet.calculateInverseDynamics(body, q_full, full(v, lambda _: 0.0), zero_all,
-                                                        physicsClientId=cid)
-            return np.array(torques)[controlled]
-
+    with _controlled_block(robot, gravity) as model:
         for q_row, x_row in zip(q.tolist(), x):
-            q_row = full(q_row, lambda position: position)
-            eig = np.linalg.eigvalsh(np.array(pybullet.calculateMassMatrix(body, q_row, physicsClientId=cid))[block])
+            eig = np.linalg.eigvalsh(model.mass_matrix(q_row))
             lambda_h, lambda_H = min(lambda_h, eig[0]), max(lambda_H, eig[-1])
-            g = inverse_dynamics(q_row, [0.0] * n)
+            g = model.inverse_dynamics(q_row, zero, zero)
             k_g = max(k_g, float(np.linalg.norm(g)))
-            c = np.column_stack([inverse_dynamics(q_row, x_row + e) - inverse_dynamics(q_row, x_row - e)
-                                 for e in eye]) / 4.0
+            c = np.column_stack([model.inverse_dynamics(q_row, x_row + e, zero)
+                                 - model.inverse_dynamics(q_row, x_row - e, zero) for e in eye]) / 4.0
             k_c = max(k_c, float(np.linalg.norm(c, ord=2)))
     return PropertyBounds(lambda_h=float(lambda_h), lambda_H=float(lambda_H), k_c=k_c, k_g=k_g,
                           n_samples=int(n_samples), seed=int(seed))
+
+
+class JointLoadSamples(NamedTuple):
+    """What the gain designer reads of a robot's model, per controlled joint (shape (n,) each)."""
+
+    effective_inertia: np.ndarray  # w_i = min over the samples of 1/(H(q)⁻¹)_ii, kg·m²
+    inertia_coupling: float  # max over the samples of λ_max(H(q)⁻¹ diag w) (≥ 1)
+    inertia_peak: np.ndarray  # max over the samples of H_ii(q), kg·m²
+    gravity_peak: np.ndarray  # max over the samples of |g_i(q)|, N·m
+    reference_peak: np.ndarray  # max along the given trajectory of |(H q̈_d + C q̇_d + D q̇_d + g)_i|, N·m
+    n_samples: int
+    seed: int
+
+
+def sample_joint_loads(robot, q_d, q_dot_d, q_ddot_d, n_samples: int = 2000, seed: int = 0,
+                       gravity: float = 9.81) -> JointLoadSamples:
+    """Per-joint inertia and load of a RobotSpec: over `n_samples` workspace samples
+    (`_workspace_samples`) the smallest effective inertia 1/(H⁻¹)_ii, the largest λ(H⁻¹ diag w),
+    the largest H_ii and the largest |g_i|; along the trajectory q_d, q̇_d, q̈_d (shape (m, n) each) the largest
+    |(H q̈_d + C q̇_d + D q̇_d + g)_i|, the torque that tracks it (D the row's damping)."""
+    q, _ = _workspace_samples(robot, n_samples, seed)
+    zero, damping = [0.0] * robot.n_joints, np.asarray(robot.damping, dtype=float)
+    with _controlled_block(robot, gravity) as model:
+        mass = np.array([model.mass_matrix(row) for row in q.tolist()])
+        inverse_mass = np.linalg.inv(mass)
+        gravity_peak = np.max([np.abs(model.inverse_dynamics(row, zero, zero)) for row in q.tolist()], axis=0)
+        along = [np.abs(model.inverse_dynamics(p, v, a) + damping * v)
+                 for p, v, a in zip(np.asarray(q_d).tolist(), np.asarray(q_dot_d).tolist(),
+                                    np.asarray(q_ddot_d).tolist())]
+    effective_inertia = 1.0 / np.max(np.diagonal(inverse_mass, axis1=1, axis2=2), axis=0)
+    coupling = float(np.max(np.linalg.eigvals(inverse_mass * effective_inertia[None, None, :]).real))
+    return JointLoadSamples(effective_inertia=effective_inertia, inertia_coupling=coupling,
+                            inertia_peak=np.max(np.diagonal(mass, axis1=1, axis2=2), axis=0),
+                            gravity_peak=gravity_peak, reference_peak=np.max(along, axis=0),
+                            n_samples=int(n_samples), seed=int(seed))

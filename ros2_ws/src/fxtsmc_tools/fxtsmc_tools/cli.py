@@ -579,6 +579,7 @@ def build_parser() -> argparse.ArgumentParser:
         ("compare", "the paper's law and three comparison laws on one scenario, side by side"),
         ("theory", "the paper's bounds (16)-(22) for our arm and gains, with equation numbers"),
         ("sweep", "many in-process runs (gain grid, Monte-Carlo initial errors) on every core or Dask"),
+        ("design", "gains for any URDF from its sampled bounds (docs/design.md), checked in process"),
     ):
         commands.add_parser(name, help=summary, add_help=False)
     robot = commands.add_parser("robot", help="a robot's parameters and sampled model bounds (arm3, iiwa7)")
@@ -598,7 +599,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 # Commands with parsers of their own: everything after the command name is theirs.
 DELEGATED = {"report": "fxtsmc_tools.report", "compare": "fxtsmc_tools.compare",
-             "theory": "fxtsmc_tools.theory_report", "sweep": "fxtsmc_tools.sweep"}
+             "theory": "fxtsmc_tools.theory_report", "sweep": "fxtsmc_tools.sweep", "design": "fxtsmc_tools.design"}
 
 
 @contextlib.contextmanager

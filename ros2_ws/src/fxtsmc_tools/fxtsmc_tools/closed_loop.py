@@ -130,7 +130,7 @@ def run_closed_loop(
     (an int, or one per control step: a latency that varies), as a graph's latency delays it;
     until then the torque held is the last command that took effect (zero at first), and
     commands take effect in the order they arrive. 0 is the lockstep loop."""
-    config = controller_config(scenario.robot.name)
+    config = controller_config(scenario.robot.name) if gains is None or controller is None else None
     gains = config.gains if gains is None else gains
     if gains.n_joints != scenario.robot.n_joints:
         raise ValueError(f"gains are for {gains.n_joints} joints, the robot has {scenario.robot.n_joints}")
@@ -142,9 +142,8 @@ def run_closed_loop(
     check_memory(n, duration_s, control_rate_hz, physics_rate_hz)  # before anything is allocated
     delays = command_delays(command_delay_steps, m)
     robot = scenario.robot
-    torque_limit = np.asarray(config.torque_limit, dtype=float)  # the controller's (≤ the actuators')
-    if controller is None:  # the paper's law, explicit (law_for_robot's default)
-        controller = law_for_robot(robot, gains=gains, torque_limit=torque_limit)
+    if controller is None:  # the paper's law, explicit (law_for_robot's default), the controller's torque limit
+        controller = law_for_robot(robot, gains=gains, torque_limit=np.asarray(config.torque_limit, dtype=float))
     signals = {name: np.empty((m, n)) for name in TAPE_SIGNALS}
     k_gain = np.empty(m)
     reference, perturbation = scenario.reference, scenario.perturbation

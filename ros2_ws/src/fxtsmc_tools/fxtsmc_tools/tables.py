@@ -28,3 +28,11 @@ def metrics_table(metrics: dict, *, title: str, paper_columns: bool) -> str:
     settle_text = "never (still outside at the end)" if settle is None else f"{settle:.4f} s"
     lines.append(f"settling time (every |e_i| < 1e-3 rad from then on): {settle_text}")
     return "\n".join(lines)
+
+
+def column_table(header: list[str], rows: list[list[str]]) -> str:
+    """Rows of strings under a header, each column as wide as its widest cell, right-aligned
+    but for the first."""
+    widths = [max(len(cell) for cell in column) for column in zip(header, *rows)]
+    return "\n".join("  ".join(cell.ljust(w) if i == 0 else cell.rjust(w) for i, (cell, w) in enumerate(zip(line, widths)))
+                     for line in [header, *rows])

@@ -1,0 +1,158 @@
+"""Gains of the paper's law for any robot, by rule, from sampled bounds (docs/design.md).
+
+Pure numpy. Inputs are numbers a URDF gives (effort limits, per-joint inertia and load sampled by
+`fxtsmc_robots.urdf_model.sample_joint_loads`, Properties 1-4 by `sample_urdf_property_bounds`),
+the scenario's perturbation bound δ and initial errors, and the control period h. The rule:
+
+  surface   λ_e = 3 (6), λ_s = 2 (10), K_e,i = 1.5 Λ_i: the paper's. Its rate near e = 0 is
+            r_i = Λ_i + K_e,i/tanh 1; on s = 0 it asks joint i to decelerate by r_i² |e_i(0)| at the
+            initial error, so r_i = min(297 /s (the paper's Λ = 100), √(a_i / |e_i(0)|),
+            SURFACE_RATE_STEP_MAX / h) with a_i = (u_i − ℓ_i) / max_q H_ii(q), the acceleration the
+            joint has left after its load on its largest inertia.
+  K_s,i     = min(u_i, LOAD_MARGIN · max(ℓ_i, δ) / μ_s): the switching term, at least μ_s K_s,i for
+            |s_i| ≤ 1, holds joint i's load ℓ_i = max(max_q |g_i(q)|, max_t |τ_d,i(t)|) + a_i with
+            margin (the per-joint reading of (16) at e = 0: anywhere in the workspace at rest, and
+            along the reference, τ_d = H q̈_d + C q̇_d + D q̇_d + g) and meets (17) (λ_min(K_s) μ_s > δ);
+            never above the effort limit u_i, so |s| ≤ 1 is not saturated.
+  K_v,i     = min(u_i / ‖s_0‖³, w_i / (3 h ‖s_0‖²)): the cubic term reaches the effort limit at the
+            initial surface s_0 and no further, and its linearisation 3 K_v ‖s‖² over one period on the
+            joint's smallest effective inertia w_i = min 1/(H⁻¹)_ii stays at half the limit 2.
+  k(t)      the structure of b(t) (15), k = κ b(t) with κ b_0 = K_GAIN_FRACTION · min_i K_s,i, so
+            that near e = 0 it never outweighs a joint's own K_s: one scalar for all joints cannot
+            meet (16) (k ≥ b/μ_s ≥ k_g/μ_s) within the smallest effort limit, so (16) is reported
+            as not met and K_s carries the load joint by joint.
+  m̂_i      = w_i / max(1, c), c = max λ(H⁻¹ diag w) over the samples: λ(H⁻¹ diag m̂) ≤ 1, half the
+            implicit variant's stability limit 2.
+  switching explicit (the law as printed) if its predicted chattering band e_i ≈ K_s,i h / (w_i r) is
+            within half the tolerance on every joint; otherwise implicit, whose predicted offset is
+            e_i ≈ h (max_t |τ_d,i| + a_i) / (m̂_i r) on the scenario. The tolerance:
+            SETTLING_TOLERANCE_RAD, or twice the prediction.
+  torque_limit  the URDF's effort limits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from fxtsmc_controller.gains import Gains, theorem_violations
+from fxtsmc_controller.law import sliding_surface
+from fxtsmc_controller.theory import (TAU_E_SLOPE_AT_ZERO, Lemma1Bound, ReferenceBounds, RobotBounds,
+                                      lemma1_bound, mu_s)
+
+SURFACE = {"lambda_diag": 100.0, "k_e": 150.0, "lambda_e": 3.0, "lambda_s": 2.0}  # the paper's section 4
+SURFACE_RATE_STEP_MAX = 0.3  # r h: the surface's own rate per control period
+LOAD_MARGIN = 1.5  # K_s,i μ_s over the load it must hold
+K_GAIN_FRACTION = 0.01  # k(t) at e = ė = 0, as a fraction of the smallest K_s,i
+SETTLING_TOLERANCE_RAD = 1e-3  # the suite's settling tolerance (fxtsmc_sim.metrics), unless the design predicts more
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignInputs:
+    """What the rule reads, per joint (n,) unless said otherwise."""
+
+    joints: tuple[str, ...]
+    effort_limits: np.ndarray  # u_i, N·m
+    effective_inertia: np.ndarray  # w_i = min 1/(H⁻¹)_ii, kg·m²
+    inertia_coupling: float  # c = max λ(H⁻¹ diag w)
+    inertia_peak: np.ndarray  # max_q H_ii(q), kg·m²
+    joint_load: np.ndarray  # ℓ_i, N·m: max(workspace gravity peak, reference torque peak) + perturbation peak
+    scenario_load: np.ndarray  # N·m: reference torque peak + perturbation peak
+    perturbation_bound: float  # δ = ‖a‖ of Assumption 1, N·m
+    initial_error: np.ndarray  # e(0), rad
+    initial_error_rate: np.ndarray  # ė(0), rad/s
+    control_period_s: float  # h
+    robot_bounds: RobotBounds  # λ_h, λ_H, k_c, k_g, λ_D, for b(t) of (15)
+    reference_bounds: ReferenceBounds  # v_d, a_d
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class GainDesign:
+    """The proposal and what it predicts; `parameters()` is the controller node's params."""
+
+    inputs: DesignInputs
+    gains: Gains
+    torque_limit: np.ndarray
+    inertia_bound: np.ndarray
+    switching: str
+    tolerance_rad: float
+    predicted_error_rad: np.ndarray  # the chosen variant's steady band or offset per joint
+    explicit_band_rad: np.ndarray
+    implicit_offset_rad: np.ndarray
+    load_margin: np.ndarray  # K_s,i μ_s / ℓ_i: < 1 where the effort limit cannot hold the load
+    b: Lemma1Bound  # b(t) of (15) for these gains and bounds
+    initial_surface: np.ndarray  # s_0
+
+    def parameters(self) -> dict:
+        """The controller node's ros__parameters (joints, gains, torque_limit, law, switching,
+        control_period_s, inertia_bound)."""
+        return {"joints": list(self.inputs.joints), **self.gains.as_dict(),
+                "torque_limit": self.torque_limit.tolist(), "law": "fxtsmc", "switching": self.switching,
+                "control_period_s": self.inputs.control_period_s, "inertia_bound": self.inertia_bound.tolist()}
+
+    def conditions(self) -> list[tuple[str, bool, str]]:
+        """Theorem 1's conditions with these gains and bounds: (name, holds, detail)."""
+        mu = mu_s(self.gains.lambda_s)
+        on_gains = theorem_violations(self.gains)
+        k_at_zero, b_at_zero = float(self.gains.k_poly[0]), float(self.b.b[0])
+        rows = [
+            ("(6), (10), positive definiteness", not on_gains, "; ".join(on_gains) or
+             f"λ_e = {self.gains.lambda_e[0]:g}, λ_s = {self.gains.lambda_s[0]:g}"),
+            ("(16) k(t) ≥ b(t)/μ_s", bool(np.all(self.gains.k_poly * mu >= self.b.b)),
+             f"at e = ė = 0: k = {k_at_zero:.3g} N·m against b_0/μ_s = {b_at_zero / mu:.3g} N·m, above the "
+             f"smallest effort limit {self.torque_limit.min():g} N·m that one k for all joints would act on; "
+             f"K_s carries the load joint by joint"),
+            ("(17) λ_min(K_s) μ_s > δ", bool(self.gains.k_s.min() * mu > self.inputs.perturbation_bound),
+             f"{self.gains.k_s.min():.3g} · {mu:.4f} = {self.gains.k_s.min() * mu:.3g} N·m against "
+             f"δ = {self.inputs.perturbation_bound:.3g} N·m"),
+            ("load per joint: K_s,i μ_s ≥ ℓ_i", bool(np.all(self.load_margin >= 1.0)),
+             "margins " + ", ".join(f"{m:.2f}" for m in self.load_margin)),
+        ]
+        return rows
+
+
+PAPER_SURFACE_RATE = SURFACE["lambda_diag"] + SURFACE["k_e"] * TAU_E_SLOPE_AT_ZERO  # r of Λ = 100, K_e = 150: 297 /s
+
+
+def surface_rate(inputs: DesignInputs) -> np.ndarray:
+    """r_i of the rule (module docstring), 1/s."""
+    headroom = np.maximum(np.asarray(inputs.effort_limits, float) - np.asarray(inputs.joint_load, float), 0.0)
+    authority = headroom / np.asarray(inputs.inertia_peak, float)
+    initial = np.maximum(np.abs(np.asarray(inputs.initial_error, float)), 1e-12)
+    return np.minimum.reduce([np.full(len(inputs.joints), PAPER_SURFACE_RATE), np.sqrt(authority / initial),
+                              np.full(len(inputs.joints), SURFACE_RATE_STEP_MAX / inputs.control_period_s)])
+
+
+def design_gains(inputs: DesignInputs, paper_surface: bool = False) -> GainDesign:
+    """The gains of the rule (module docstring) for `inputs`; `paper_surface`: r_i = 297 /s on
+    every joint instead (Λ = 100, K_e = 150, whatever the actuators; for comparison)."""
+    n, h = len(inputs.joints), inputs.control_period_s
+    u, w = np.asarray(inputs.effort_limits, float), np.asarray(inputs.effective_inertia, float)
+    load = np.asarray(inputs.joint_load, float)
+    rate = np.full(n, PAPER_SURFACE_RATE) if paper_surface else surface_rate(inputs)
+    lambda_diag = rate * SURFACE["lambda_diag"] / PAPER_SURFACE_RATE  # K_e/Λ as the paper's
+    surface = Gains.uniform(n, lambda_e=SURFACE["lambda_e"], lambda_s=SURFACE["lambda_s"]).replace(
+        lambda_diag=lambda_diag, k_e=lambda_diag * SURFACE["k_e"] / SURFACE["lambda_diag"])
+    mu = mu_s(surface.lambda_s)
+    k_s = np.minimum(u, LOAD_MARGIN * np.maximum(load, inputs.perturbation_bound) / mu)
+    s0 = sliding_surface(np.asarray(inputs.initial_error, float), np.asarray(inputs.initial_error_rate, float),
+                         surface)
+    s0_norm = float(np.linalg.norm(s0))
+    k_v = np.minimum(u / s0_norm**3, w / (3.0 * h * s0_norm**2))
+    shape = surface.replace(k_s=k_s, k_v=k_v, k_poly=np.ones(8))
+    b = lemma1_bound(shape, inputs.robot_bounds, inputs.reference_bounds, error_radius=math.pi)
+    k_poly = K_GAIN_FRACTION * k_s.min() * b.b / b.b[0]
+    gains = shape.replace(k_poly=k_poly)
+    inertia_bound = w / max(1.0, inputs.inertia_coupling)
+    explicit_band = k_s * h / (w * rate)
+    implicit_offset = h * np.asarray(inputs.scenario_load, float) / (inertia_bound * rate)
+    explicit = bool(np.all(explicit_band <= SETTLING_TOLERANCE_RAD / 2))
+    predicted = explicit_band if explicit else implicit_offset
+    return GainDesign(
+        inputs=inputs, gains=gains, torque_limit=u.copy(), inertia_bound=inertia_bound,
+        switching="explicit" if explicit else "implicit",
+        tolerance_rad=max(SETTLING_TOLERANCE_RAD, 2.0 * float(predicted.max())),
+        predicted_error_rad=predicted, explicit_band_rad=explicit_band, implicit_offset_rad=implicit_offset,
+        load_margin=k_s * mu / load, b=b, initial_surface=s0)

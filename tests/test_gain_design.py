@@ -1,0 +1,121 @@
+"""The gain designer (`fxtsmc_controller.gain_design`, `fxtsmc design`): each gain follows its rule
+(docs/design.md) from the bounds; the written params file is what the controller node's parameter
+table accepts; unusable inputs are one-line refusals."""
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pybullet_data
+import pytest
+import yaml
+
+from fxtsmc_controller.gain_design import (LOAD_MARGIN, PAPER_SURFACE_RATE, SURFACE_RATE_STEP_MAX, DesignInputs,
+                                           design_gains)
+from fxtsmc_controller.gains import Gains, theorem_violations
+from fxtsmc_controller.parameters import (PARAMETERS, gains_from_parameters, joints_from_parameter,
+                                          law_from_parameters, torque_limit_from_parameter)
+from fxtsmc_controller.sampled_law import Switching
+from fxtsmc_msgs_py.parameter_table import check_values
+from fxtsmc_controller.theory import TAU_E_SLOPE_AT_ZERO, ReferenceBounds, RobotBounds, mu_s
+
+PANDA_URDF = os.path.join(pybullet_data.getDataPath(), "franka_panda/panda.urdf")
+
+
+def inputs(**changes) -> DesignInputs:
+    """Two joints: a strong shoulder with a heavy load, a light wrist with a tiny one."""
+    values = dict(
+        joints=("shoulder", "wrist"), effort_limits=np.array([100.0, 10.0]),
+        effective_inertia=np.array([0.5, 4e-4]), inertia_coupling=1.6, inertia_peak=np.array([2.0, 5e-4]),
+        joint_load=np.array([40.0, 0.2]), scenario_load=np.array([30.0, 0.1]), perturbation_bound=0.5,
+        initial_error=np.radians([-10.0, 10.0]), initial_error_rate=np.zeros(2), control_period_s=1e-3,
+        robot_bounds=RobotBounds(lambda_h=0.01, lambda_H=2.5, k_c=0.5, k_g=40.0, lambda_D=0.0, n_joints=2),
+        reference_bounds=ReferenceBounds(v_d=0.5, a_d=1.0))
+    values.update(changes)
+    return DesignInputs(**values)
+
+
+def test_each_gain_follows_its_rule_from_the_bounds():
+    design = design_gains(inputs())
+    gains, mu = design.gains, mu_s(design.gains.lambda_s)
+    # K_s: the load with margin, or (17)'s floor δ/μ_s, never above the effort limit
+    assert gains.k_s.tolist() == pytest.approx([LOAD_MARGIN * 40.0 / mu, LOAD_MARGIN * 0.5 / mu])
+    assert gains.k_s.min() * mu > 0.5 and np.all(gains.k_s <= [100.0, 10.0])
+    # the surface: r_i = min(paper's, √(a_i/|e_i(0)|), 0.3/h), K_e = 1.5 Λ
+    rate = gains.lambda_diag + gains.k_e * TAU_E_SLOPE_AT_ZERO
+    authority = (np.array([100.0, 10.0]) - [40.0, 0.2]) / [2.0, 5e-4]
+    expected = np.minimum(np.minimum(PAPER_SURFACE_RATE, np.sqrt(authority / math.radians(10.0))),
+                          SURFACE_RATE_STEP_MAX / 1e-3)
+    assert rate.tolist() == pytest.approx(expected.tolist())
+    assert expected[0] < PAPER_SURFACE_RATE and expected[1] == pytest.approx(PAPER_SURFACE_RATE)
+    assert gains.k_e.tolist() == pytest.approx((1.5 * gains.lambda_diag).tolist())
+    # K_v: the cubic term at s_0 reaches the effort limit and its one-period gain stays in bounds
+    s0 = float(np.linalg.norm(design.initial_surface))
+    assert np.all(gains.k_v * s0**3 <= np.array([100.0, 10.0]) * (1 + 1e-12))
+    assert np.all(3 * gains.k_v * s0**2 * 1e-3 / np.array([0.5, 4e-4]) <= 1 + 1e-12)
+    # k(t): the shape of b(t) (15), 1 % of the smallest K_s at e = 0
+    assert gains.k_poly[0] == pytest.approx(0.01 * gains.k_s.min())
+    assert gains.k_poly.tolist() == pytest.approx((design.b.b * gains.k_poly[0] / design.b.b[0]).tolist())
+    # m̂ = w / c: every eigenvalue of H⁻¹ diag m̂ at most 1 where the sampled coupling holds
+    assert design.inertia_bound.tolist() == pytest.approx([0.5 / 1.6, 4e-4 / 1.6])
+    assert design.torque_limit.tolist() == [100.0, 10.0]
+    assert not theorem_violations(gains)
+
+
+def test_the_switching_variant_and_tolerance_follow_the_predicted_error():
+    light = design_gains(inputs())  # the wrist's explicit band K_s h / (w r) is far above 0.5 mrad
+    assert light.switching == "implicit"
+    assert light.explicit_band_rad[1] > 5e-4
+    assert light.predicted_error_rad.tolist() == light.implicit_offset_rad.tolist()
+    assert light.tolerance_rad == max(1e-3, 2 * light.implicit_offset_rad.max())
+    heavy = design_gains(inputs(effective_inertia=np.array([50.0, 20.0]), inertia_peak=np.array([60.0, 25.0]),
+                                effort_limits=np.array([1000.0, 1000.0])))
+    assert heavy.switching == "explicit" and np.all(heavy.explicit_band_rad <= 5e-4)
+    assert heavy.tolerance_rad == 1e-3
+
+
+def test_the_conditions_say_which_hold():
+    design = design_gains(inputs())
+    rows = {name.split(" ")[0]: (holds, detail) for name, holds, detail in design.conditions()}
+    assert rows["(17)"][0] and rows["(6),"][0]
+    assert rows["(16)"][0] is False and "K_s carries the load joint by joint" in rows["(16)"][1]
+    capped = design_gains(inputs(joint_load=np.array([90.0, 0.2])))  # 100 N·m cannot hold 90 at μ_s
+    assert capped.gains.k_s[0] == 100.0
+    assert capped.load_margin[0] == pytest.approx(100.0 * mu_s(capped.gains.lambda_s) / 90.0)
+    assert capped.load_margin[0] < 1
+    assert not dict((n.split(" ")[0], h) for n, h, _ in capped.conditions())["load"]
+
+
+def test_the_params_file_is_what_the_controller_node_accepts(tmp_path):
+    out = tmp_path / "panda.yaml"
+    done = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "design", "--urdf", PANDA_URDF, "--samples",
+                           "200", "--no-check", "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert f"written: {out}" in done.stdout and "NOT MET (16)" in done.stdout
+    parameters = yaml.safe_load(out.read_text())["fxtsmc_controller"]["ros__parameters"]
+    assert parameters["joints"] == [f"panda_joint{i}" for i in range(1, 8)]
+    assert parameters["torque_limit"] == [87.0] * 4 + [12.0] * 3
+    # the controller node's own checks of its parameters, as at start (unknown names would be refused)
+    assert set(parameters) <= {spec.name for spec in PARAMETERS}
+    checked = check_values(PARAMETERS, parameters)
+    assert isinstance(checked, dict), checked
+    gains = gains_from_parameters(Gains.uniform(7), parameters)
+    assert isinstance(gains, Gains) and gains.k_s.tolist() == parameters["k_s"]
+    assert isinstance(torque_limit_from_parameter(parameters["torque_limit"], 7), np.ndarray)
+    law, switching = law_from_parameters(("fxtsmc", Switching()), parameters, 7)
+    assert (law, switching.variant) == ("fxtsmc", parameters["switching"])
+    assert joints_from_parameter(parameters["joints"], 7) == tuple(parameters["joints"])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--urdf", "/no/such.urdf"], "/no/such.urdf: no such file"),
+    (["--robot", "iiwa7", "--urdf", PANDA_URDF], "not allowed with argument"),
+    (["--robot", "iiwa7", "--check-duration", "1"], "--check-duration must be above 2 s"),
+])
+def test_refusals_are_one_line(argv, message):
+    done = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "design", *argv], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2 and message in done.stderr
+    assert done.stderr.strip().splitlines()[-1].startswith("fxtsmc design: error:")
