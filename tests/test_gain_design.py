@@ -31,6 +31,7 @@ def inputs(**changes) -> DesignInputs:
         effective_inertia=np.array([0.5, 4e-4]), inertia_coupling=1.6, inertia_peak=np.array([2.0, 5e-4]),
         joint_load=np.array([40.0, 0.2]), scenario_load=np.array([30.0, 0.1]), perturbation_bound=0.5,
         initial_error=np.radians([-10.0, 10.0]), initial_error_rate=np.zeros(2), control_period_s=1e-3,
+        settling_tolerance_rad=1e-3,
         robot_bounds=RobotBounds(lambda_h=0.01, lambda_H=2.5, k_c=0.5, k_g=40.0, lambda_D=0.0, n_joints=2),
         reference_bounds=ReferenceBounds(v_d=0.5, a_d=1.0))
     values.update(changes)

@@ -25,8 +25,8 @@ the scenario's perturbation bound δ and initial errors, and the control period 
             implicit variant's stability limit 2.
   switching explicit (the law as printed) if its predicted chattering band e_i ≈ K_s,i h / (w_i r) is
             within half the tolerance on every joint; otherwise implicit, whose predicted offset is
-            e_i ≈ h (max_t |τ_d,i| + a_i) / (m̂_i r) on the scenario. The tolerance:
-            SETTLING_TOLERANCE_RAD, or twice the prediction.
+            e_i ≈ h (max_t |τ_d,i| + a_i) / (m̂_i r) on the scenario. The tolerance: the suite's
+            settling tolerance (inputs.settling_tolerance_rad), or twice the prediction.
   torque_limit  the URDF's effort limits.
 """
 
@@ -46,7 +46,6 @@ SURFACE = {"lambda_diag": 100.0, "k_e": 150.0, "lambda_e": 3.0, "lambda_s": 2.0}
 SURFACE_RATE_STEP_MAX = 0.3  # r h: the surface's own rate per control period
 LOAD_MARGIN = 1.5  # K_s,i μ_s over the load it must hold
 K_GAIN_FRACTION = 0.01  # k(t) at e = ė = 0, as a fraction of the smallest K_s,i
-SETTLING_TOLERANCE_RAD = 1e-3  # the suite's settling tolerance (fxtsmc_sim.metrics), unless the design predicts more
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,6 +63,7 @@ class DesignInputs:
     initial_error: np.ndarray  # e(0), rad
     initial_error_rate: np.ndarray  # ė(0), rad/s
     control_period_s: float  # h
+    settling_tolerance_rad: float  # the suite's (fxtsmc_sim.metrics), unless the design predicts more
     robot_bounds: RobotBounds  # λ_h, λ_H, k_c, k_g, λ_D, for b(t) of (15)
     reference_bounds: ReferenceBounds  # v_d, a_d
 
@@ -96,14 +96,14 @@ class GainDesign:
         """Theorem 1's conditions with these gains and bounds: (name, holds, detail)."""
         mu = mu_s(self.gains.lambda_s)
         on_gains = theorem_violations(self.gains)
-        k_at_zero, b_at_zero = float(self.gains.k_poly[0]), float(self.b.b[0])
+        k_at_zero, needed = float(self.gains.k_poly[0]), float(self.b.b[0]) / mu
+        beyond = (f", above the smallest effort limit {self.torque_limit.min():g} N·m that one k for all joints "
+                  f"would act on; K_s carries the load joint by joint" if needed > self.torque_limit.min() else "")
         rows = [
             ("(6), (10), positive definiteness", not on_gains, "; ".join(on_gains) or
              f"λ_e = {self.gains.lambda_e[0]:g}, λ_s = {self.gains.lambda_s[0]:g}"),
             ("(16) k(t) ≥ b(t)/μ_s", bool(np.all(self.gains.k_poly * mu >= self.b.b)),
-             f"at e = ė = 0: k = {k_at_zero:.3g} N·m against b_0/μ_s = {b_at_zero / mu:.3g} N·m, above the "
-             f"smallest effort limit {self.torque_limit.min():g} N·m that one k for all joints would act on; "
-             f"K_s carries the load joint by joint"),
+             f"at e = ė = 0: k = {k_at_zero:.3g} N·m against b_0/μ_s = {needed:.3g} N·m{beyond}"),
             ("(17) λ_min(K_s) μ_s > δ", bool(self.gains.k_s.min() * mu > self.inputs.perturbation_bound),
              f"{self.gains.k_s.min():.3g} · {mu:.4f} = {self.gains.k_s.min() * mu:.3g} N·m against "
              f"δ = {self.inputs.perturbation_bound:.3g} N·m"),
@@ -148,11 +148,11 @@ def design_gains(inputs: DesignInputs, paper_surface: bool = False) -> GainDesig
     inertia_bound = w / max(1.0, inputs.inertia_coupling)
     explicit_band = k_s * h / (w * rate)
     implicit_offset = h * np.asarray(inputs.scenario_load, float) / (inertia_bound * rate)
-    explicit = bool(np.all(explicit_band <= SETTLING_TOLERANCE_RAD / 2))
+    explicit = bool(np.all(explicit_band <= inputs.settling_tolerance_rad / 2))
     predicted = explicit_band if explicit else implicit_offset
     return GainDesign(
         inputs=inputs, gains=gains, torque_limit=u.copy(), inertia_bound=inertia_bound,
         switching="explicit" if explicit else "implicit",
-        tolerance_rad=max(SETTLING_TOLERANCE_RAD, 2.0 * float(predicted.max())),
+        tolerance_rad=max(inputs.settling_tolerance_rad, 2.0 * float(predicted.max())),
         predicted_error_rad=predicted, explicit_band_rad=explicit_band, implicit_offset_rad=implicit_offset,
         load_margin=k_s * mu / load, b=b, initial_surface=s0)

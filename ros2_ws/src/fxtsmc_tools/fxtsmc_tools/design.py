@@ -76,6 +76,7 @@ def design_inputs(robot, scenario, control_period_s: float, samples: int, seed: 
     from fxtsmc_controller.gain_design import DesignInputs
     from fxtsmc_controller.theory import RobotBounds, sinusoid_sum_bounds
     from fxtsmc_robots.urdf_model import sample_joint_loads, sample_urdf_property_bounds
+    from fxtsmc_sim.metrics import SETTLING_TOLERANCE_RAD
 
     times = np.arange(0.0, scenario.duration_s, 1.0 / REFERENCE_SAMPLE_HZ)
     path = scenario.reference.sample_many(times)
@@ -94,6 +95,7 @@ def design_inputs(robot, scenario, control_period_s: float, samples: int, seed: 
         initial_error=scenario.initial_error,
         initial_error_rate=scenario.q_dot0 - start.q_dot_d,
         control_period_s=control_period_s,
+        settling_tolerance_rad=SETTLING_TOLERANCE_RAD,
         robot_bounds=RobotBounds(lambda_h=bounds.lambda_h, lambda_H=bounds.lambda_H, k_c=bounds.k_c,
                                  k_g=bounds.k_g, lambda_D=max(robot.damping), n_joints=robot.n_joints),
         reference_bounds=sinusoid_sum_bounds(scenario.reference.amplitude, scenario.reference.frequency),
