@@ -672,3 +672,46 @@ def test_the_controller_evaluates_the_reference_at_joint_states_off_the_control_
         assert late["unreferenced_states"][0] == unreferenced + 1
     finally:
         stop(processes)
+
+
+@pytest.mark.parametrize("controller_args", [("-p", "switching:=implicit_integral")])
+def test_the_integral_variant_keeps_its_state_in_the_node(controller):
+    """implicit_integral in the controller node: the states are answered as the in-process law
+    object answers them, bit for bit, its integral advancing once per state; a republished stamp
+    gets its command again and is not integrated twice (the next state still equals the law that
+    saw each state once); a k_s set at run time carries the integral torque over, bumpless
+    (IntegralLaw.take_integral_from), from the step after the set."""
+    from fxtsmc_controller.laws import make_law
+    from fxtsmc_controller.sampled_law import Switching
+
+    executor, limit = controller.executor, np.array([1000.0, 800.0, 500.0])
+    law = make_law("fxtsmc", gains=Gains(), torque_limit=limit, switching=Switching("implicit_integral"))
+    offset = np.array([2e-4, -3e-4, 1e-4])  # near the reference: inside the layer, the integral runs
+
+    def state_at(t_ns):
+        q_d, q_dot_d = REFERENCE.sample(t_ns / 1e9)[:2]
+        return q_d + offset, q_dot_d
+
+    def answer(t_ns):
+        q, q_dot = state_at(t_ns)
+        return controller.step(t_ns, q=tuple(q), q_dot=tuple(q_dot))[0]
+
+    def expected(t_ns, in_process):
+        q, q_dot = state_at(t_ns)
+        return in_process(q, q_dot, REFERENCE.sample(t_ns / 1e9)).tau
+
+    for k in range(1, 5):
+        assert np.array_equal(answer(k * 1_000_000), expected(k * 1_000_000, law)), k
+    assert np.all(law.integral.x != 0.0)
+    sent = len(controller.commands)
+    q, q_dot = state_at(4_000_000)
+    controller.publish(4_000_000, q=tuple(q), q_dot=tuple(q_dot))  # the plant republishing state 4
+    assert spin_until(executor, lambda: len(controller.commands) > sent, DEADLINE_S)
+    assert controller.commands[-1].data.tolist() == controller.commands[-2].data.tolist()  # sent again as it was
+    assert np.array_equal(answer(5_000_000), expected(5_000_000, law))  # state 4 integrated once
+    assert set_parameter(executor, controller.set_client, "k_s", [300.0, 100.0, 35.0]).successful
+    retuned = make_law("fxtsmc", gains=Gains(k_s=[300.0, 100.0, 35.0]), torque_limit=limit,
+                       switching=Switching("implicit_integral"))
+    retuned.take_integral_from(law)
+    assert np.array_equal(answer(6_000_000), expected(6_000_000, retuned))
+    assert np.array_equal(answer(7_000_000), expected(7_000_000, retuned))

@@ -252,9 +252,10 @@ def _switching_cases(n: int, rng: np.random.Generator):
     from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS, Switching
 
     for variant in SWITCHING_VARIANTS:
-        default = Switching(variant) if n == 3 else Switching(variant, inertia_bound=(0.2,))  # arm3's m̂ has 3
+        default = (Switching(variant) if n == 3  # arm3's m̂ and α have 3 entries
+                   else Switching(variant, inertia_bound=(0.2,), integral_gain=(0.01,)))
         for switching in (default, Switching(variant, period_s=1e-5, boundary_width=1e-3,
-                                                        inertia_bound=(1e-3,))):
+                                                        inertia_bound=(1e-3,), integral_gain=(0.01,))):
             yield variant, switching.sampler(n), variant != "explicit"
     mode = np.where(rng.random(n) < 0.5, -1.0, 1.0)
     yield "held mode", lambda s, tau_c, magnitude: mode, False

@@ -63,11 +63,11 @@ def test_implicit_by_hand():
 @pytest.mark.parametrize("variant", SWITCHING_VARIANTS)
 def test_no_variant_gives_nan_or_exceeds_the_limits(variant):
     rng = np.random.default_rng(11)
-    switching = Switching(variant, period_s=1e-4)
+    law = make_law("fxtsmc", gains=Gains(), torque_limit=LIMIT, switching=Switching(variant, period_s=1e-4))
     for scale in (0.0, 1e-300, 1e-12, 1e-3, 1.0, 1e3, 1e100, 1e300):
-        for _ in range(20):
+        for _ in range(20):  # one law throughout: implicit_integral's integral sees every sample
             q, q_dot = rng.normal(size=(2, 3)) * scale
-            terms = sampled_control_torque(q, q_dot, ZERO, ZERO, Gains(), LIMIT, switching)
+            terms = law(q, q_dot, (ZERO, ZERO, ZERO))
             assert np.all(np.isfinite(terms.tau)) and np.all(np.abs(terms.tau) <= LIMIT), (scale, terms.tau)
 
 
@@ -76,7 +76,9 @@ def test_bad_switching_and_inputs_are_refused_with_the_reason():
                             (dict(period_s=0.0), "period_s: must be"),
                             (dict(boundary_width=math.inf), "boundary_width: must be"),
                             (dict(inertia_bound=(0.1, -1.0, 0.2)), "inertia_bound: every entry"),
-                            (dict(inertia_bound=()), "inertia_bound: every entry")):
+                            (dict(inertia_bound=()), "inertia_bound: every entry"),
+                            (dict(integral_gain=(0.1, 1.0, 0.2)), "integral_gain: every entry must be in"),
+                            (dict(integral_gain=(math.nan,)), "integral_gain: every entry must be in")):
         with pytest.raises(ValueError, match=message):
             Switching(**kwargs)
     with pytest.raises(ValueError, match="inertia_bound: has 2 entries"):

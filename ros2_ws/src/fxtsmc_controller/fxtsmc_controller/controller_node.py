@@ -11,7 +11,9 @@ counted (`unreferenced_states` in the diagnostics) and warned about. Its time co
 stamps it receives: it does not subscribe to /clock (use_sim_time stays false).
 The law is the `law` parameter (the paper's, or a comparison law with the exact model of
 arm3), its switching term sampled as `switching` says. New gains, law or
-variant are validated in the on-set callback and swapped in whole at the next control step.
+variant are validated in the on-set callback and swapped in whole at the next control step; the
+implicit_integral variant's integral carries over when it stays in force (its torque kept, rescaled
+to the new m̂ α/h: bumpless) and starts from zero when the variant is switched to it.
 
 Stamps follow the loop's one rule (interface.StampRule), judged against the last state
 answered: a joint state or a reference window whose first point is stamped before t = 0, or
@@ -260,8 +262,11 @@ class ControllerNode(Node):
             return  # else: wait for the window that covers it
         self._pending_state = None
         if self._next is not None:  # new gains or law, swapped in whole
+            replaced = self._law
             (self._gains, self._torque_limit, self._theorem_ok, self._law_choice, self._law), self._next = (
                 self._next, None)
+            if hasattr(self._law, "take_integral_from"):  # implicit_integral: its integral torque carried
+                self._law.take_integral_from(replaced)
             self._counters["gain_updates"] += 1
             if self._law_choice[1].period_s != self._error_window.period_s:  # bins of the new control period
                 self._error_window = ErrorWindow(self._gains.n_joints, self._law_choice[1].period_s)

@@ -19,7 +19,7 @@ from fxtsmc_controller.comparison_laws import COMPARISON_LAWS
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import LawTerms
 from fxtsmc_controller.robot_gains import controller_config
-from fxtsmc_controller.sampled_law import Switching, sampled_control_torque
+from fxtsmc_controller.sampled_law import INTEGRAL_VARIANT, SurfaceIntegral, Switching, sampled_control_torque
 from fxtsmc_robots.robots import ROBOTS, RobotSpec
 
 PAPER_LAW = "fxtsmc"
@@ -35,6 +35,9 @@ def make_law(name: str, *, gains: Gains, torque_limit, switching: Switching = Sw
     gravity_torque, damping_matrix). ValueError naming the law otherwise."""
     limit = np.asarray(torque_limit, dtype=float)
     if name == PAPER_LAW:
+        if switching.variant == INTEGRAL_VARIANT:
+            return IntegralLaw(gains, limit, switching)
+
         def paper_law(q, q_dot, ref) -> LawTerms:
             return sampled_control_torque(q, q_dot, ref[0], ref[1], gains, limit, switching)
         return paper_law
@@ -43,6 +46,40 @@ def make_law(name: str, *, gains: Gains, torque_limit, switching: Switching = Sw
     if model is None:
         raise ValueError(f"law: {name} needs the robot's exact model, and this robot has none here")
     return COMPARISON_LAWS[name](model, limit)
+
+
+class IntegralLaw:
+    """The paper's law with the implicit_integral sampling: a Law that keeps its SurfaceIntegral.
+
+    `law(q, q_dot, ref, key=None)`: one sample; a `key` equal to the last one (the same state
+    again) is not integrated twice. `reset()`: a new run. `take_integral_from(old)`: carry the
+    integral torque of the law it replaces (new gains or m̂ at run time), bumpless.
+    """
+
+    def __init__(self, gains: Gains, torque_limit: np.ndarray, switching: Switching) -> None:
+        switching.sampler(gains.n_joints)  # its checks against the joints, before any sample
+        self.gains, self.torque_limit, self.switching = gains, torque_limit, switching
+        self.integral = SurfaceIntegral(gains.n_joints)
+
+    def __call__(self, q, q_dot, ref, key=None) -> LawTerms:
+        self.integral.begin(key)
+        return sampled_control_torque(q, q_dot, ref[0], ref[1], self.gains, self.torque_limit, self.switching,
+                                      self.integral)
+
+    def reset(self) -> None:
+        self.integral.reset()
+
+    def integral_weight(self) -> np.ndarray:
+        """m̂ α per joint: the integral torque is −(weight/h) x."""
+        n = self.gains.n_joints
+        return self.switching.per_joint("inertia_bound", n) * self.switching.per_joint("integral_gain", n)
+
+    def take_integral_from(self, old) -> None:
+        """Start from `old`'s integral torque (an IntegralLaw of the same joints); from zero otherwise."""
+        if isinstance(old, IntegralLaw) and old.integral.x.size == self.integral.x.size:
+            self.integral.x = old.integral.x.copy()
+            self.integral.rescaled(old.integral_weight() / old.switching.period_s,
+                                   self.integral_weight() / self.switching.period_s)
 
 
 def robot_for_joints(joints) -> RobotSpec | None:

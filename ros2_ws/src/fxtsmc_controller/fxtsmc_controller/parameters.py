@@ -24,7 +24,8 @@ import numpy as np
 
 from fxtsmc_controller.gains import PAPER_GAINS, GainError, Gains
 from fxtsmc_controller.laws import LAW_NAMES, PAPER_LAW
-from fxtsmc_controller.sampled_law import ARM3_INERTIA_BOUND, DEFAULT_BOUNDARY_WIDTH, SWITCHING_VARIANTS, Switching
+from fxtsmc_controller.sampled_law import (ARM3_INERTIA_BOUND, ARM3_INTEGRAL_GAIN, DEFAULT_BOUNDARY_WIDTH,
+                                           INTEGRAL_VARIANT, SWITCHING_VARIANTS, Switching)
 from fxtsmc_msgs_py.parameter_table import ParameterSpec
 from fxtsmc_robots.robots import controller_parameters
 
@@ -66,9 +67,13 @@ PARAMETERS = (
     ParameterSpec("inertia_bound", "double_array", ARM3_INERTIA_BOUND, "kg·m²", (0.0, math.inf),
                   "m̂ per joint of the implicit variant, a conservative inertia bound: every "
                   "eigenvalue of H(q)⁻¹ diag(m̂) below 2 wherever the arm goes"),
+    ParameterSpec("integral_gain", "double_array", ARM3_INTEGRAL_GAIN, "", (0.0, 1.0),
+                  "α per joint of the implicit_integral variant, in [0, 1): the weight of one period's s in "
+                  "its integral (integral time h/α); docs/integral.md derives it from the range of "
+                  "H(q)⁻¹ diag(m̂)"),
 )
 # The parameters that choose the law and its sampling, checked by `law_from_parameters`.
-LAW_PARAMETERS = ("law", "switching", "control_period_s", "boundary_width", "inertia_bound")
+LAW_PARAMETERS = ("law", "switching", "control_period_s", "boundary_width", "inertia_bound", "integral_gain")
 SPECS = {spec.name: spec for spec in PARAMETERS}
 GAIN_NAMES = tuple(f.name for f in dataclasses.fields(Gains))
 
@@ -127,7 +132,8 @@ def law_from_parameters(current: tuple[str, Switching], changes: dict, n_joints:
         if law not in LAW_NAMES:
             return f"law: must be one of {', '.join(LAW_NAMES)}, got {law!r}"
     fields = {"variant": switching.variant, "period_s": switching.period_s,
-              "boundary_width": switching.boundary_width, "inertia_bound": tuple(switching.inertia_bound)}
+              "boundary_width": switching.boundary_width, "inertia_bound": tuple(switching.inertia_bound),
+              "integral_gain": tuple(switching.integral_gain)}
     for name, field in (("switching", "variant"), ("control_period_s", "period_s"), ("boundary_width", "boundary_width")):
         if name in changes:
             value = changes[name]
@@ -138,13 +144,16 @@ def law_from_parameters(current: tuple[str, Switching], changes: dict, n_joints:
             elif value not in SWITCHING_VARIANTS:
                 return f"switching: must be one of {', '.join(SWITCHING_VARIANTS)}, got {value!r}"
             fields[field] = value
-    if "inertia_bound" in changes:
-        converted = _real_list("inertia_bound", changes["inertia_bound"])
-        if isinstance(converted, str):
-            return converted
-        fields["inertia_bound"] = tuple(converted)
-    if fields["variant"] == "implicit" and len(fields["inertia_bound"]) != n_joints:
-        return f"inertia_bound: needs one entry per joint ({n_joints}), got {len(fields['inertia_bound'])}"
+    for name in ("inertia_bound", "integral_gain"):
+        if name in changes:
+            converted = _real_list(name, changes[name])
+            if isinstance(converted, str):
+                return converted
+            fields[name] = tuple(converted)
+    uses = {"inertia_bound": ("implicit", INTEGRAL_VARIANT), "integral_gain": (INTEGRAL_VARIANT,)}
+    for name, variants in uses.items():  # one entry per joint where the variant uses it
+        if fields["variant"] in variants and len(fields[name]) != n_joints:
+            return f"{name}: needs one entry per joint ({n_joints}), got {len(fields[name])}"
     try:
         return law, Switching(**fields)
     except ValueError as error:

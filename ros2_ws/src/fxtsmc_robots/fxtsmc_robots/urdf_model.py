@@ -191,3 +191,11 @@ def sample_joint_loads(robot, q_d, q_dot_d, q_ddot_d, n_samples: int = 2000, see
                             inertia_peak=np.max(np.diagonal(mass, axis1=1, axis2=2), axis=0),
                             gravity_peak=gravity_peak, reference_peak=np.max(along, axis=0),
                             n_samples=int(n_samples), seed=int(seed))
+
+
+def sample_mass_matrices(robot, n_samples: int = 2000, seed: int = 0) -> np.ndarray:
+    """H(q) of a RobotSpec's controlled joints at `_workspace_samples(robot, n_samples, seed)`,
+    shape (n_samples, n, n), kg·m² (the held joints at rest where they load)."""
+    q, _ = _workspace_samples(robot, n_samples, seed)
+    with _controlled_block(robot, 9.81) as model:
+        return np.array([model.mass_matrix(row) for row in q.tolist()])

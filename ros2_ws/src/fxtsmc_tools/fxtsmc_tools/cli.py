@@ -368,9 +368,9 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         problem = folder and folder_problem(folder)  # before the graph starts, not after the run
         if problem:
             parser.error(f"{option}: {problem}")
-    if args.boundary_width is not None or args.inertia_bound is not None:
-        parser.error("--boundary-width and --inertia-bound are for simulate; through the graph, set the "
-                     "controller's parameters (ros2 param set /fxtsmc_controller boundary_width ...)")
+    if any(getattr(args, name) is not None for name in ("boundary_width", "inertia_bound", "integral_gain")):
+        parser.error("--boundary-width, --inertia-bound and --integral-gain are for simulate; through the graph, "
+                     "set the controller's parameters (ros2 param set /fxtsmc_controller boundary_width ...)")
     # A law the robot cannot run is refused here, not in the node; --law and --switching resolved.
     _controller(args, scenario, parser)
     if args.real_time_factor is not None and args.mode != "free":
@@ -458,8 +458,8 @@ def _controller(args: argparse.Namespace, scenario, parser: argparse.ArgumentPar
 
 
 def _switching(args: argparse.Namespace, scenario, parser: argparse.ArgumentParser):
-    """The Switching of --switching/--boundary-width/--inertia-bound at 1/--control-rate (the
-    robot's inertia bound by default)."""
+    """The Switching of --switching/--boundary-width/--inertia-bound/--integral-gain at
+    1/--control-rate (the robot's params file's by default)."""
     from fxtsmc_controller.robot_gains import controller_config
     from fxtsmc_controller.sampled_law import Switching
 
@@ -467,6 +467,9 @@ def _switching(args: argparse.Namespace, scenario, parser: argparse.ArgumentPars
     bound = config.inertia_bound if args.inertia_bound is None else args.inertia_bound
     boundary_width = config.parameters.get("boundary_width") if args.boundary_width is None else args.boundary_width
     options = {} if boundary_width is None else {"boundary_width": boundary_width}
+    integral_gain = config.parameters.get("integral_gain") if args.integral_gain is None else args.integral_gain
+    if integral_gain is not None:
+        options["integral_gain"] = integral_gain
     try:
         switching = Switching(args.switching, period_s=1.0 / args.control_rate, inertia_bound=bound, **options)
         switching.sampler(scenario.robot.n_joints)  # its checks against the robot, before the run
@@ -533,6 +536,9 @@ def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
                          help="φ of --switching boundary_layer (default: the params file's, else 0.05)")
     command.add_argument("--inertia-bound", type=_number_list, default=None, metavar="M1,M2,...",
                          help="m̂ per joint of --switching implicit, kg·m² (default: the robot's, robot_gains)")
+    command.add_argument("--integral-gain", type=_number_list, default=None, metavar="A1,A2,...",
+                         help="α per joint of --switching implicit_integral, in (0, 1) (default: the robot's, "
+                              "docs/integral.md)")
 
 
 def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

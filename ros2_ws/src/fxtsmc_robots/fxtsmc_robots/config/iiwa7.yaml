@@ -24,3 +24,5 @@ fxtsmc_controller:
     control_period_s: 0.001
     boundary_width: 0.05
     inertia_bound: [0.00089, 0.00089, 0.00089, 0.00089, 0.00089, 0.00089, 0.00089]
+    # α of implicit_integral: min_q m̂_i (H⁻¹)_ii / 4 (fxtsmc_controller/integral_analysis.py).
+    integral_gain: [7.387e-05, 6.665e-05, 0.0004283, 0.0004351, 0.01531, 0.02541, 0.2226]

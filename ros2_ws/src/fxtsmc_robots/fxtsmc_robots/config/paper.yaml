@@ -23,3 +23,7 @@ fxtsmc_controller:
     # m̂_3 are 0.32 × min_q H_ii(q), so that λ_max(H(q)⁻¹ diag(m̂)) ≤ 1.45 < 2 over the joint
     # space (tests/test_sampled_law.py samples it; with the whole min H_ii it reaches 4.6).
     inertia_bound: [0.0865, 0.4, 0.16]
+    # α of implicit_integral (dimensionless; integral time h/α): min_q m̂_i (H⁻¹)_ii / 4, the critically
+    # damped (s, x) pair of the slowest mode (fxtsmc_controller/integral_analysis.py, docs/integral.md;
+    # tests/test_integral_analysis.py recomputes it from 2000 samples, seed 0).
+    integral_gain: [0.005006, 0.04423, 0.07921]
