@@ -137,11 +137,15 @@ def past_the_warning_throttle(executor) -> None:
     spin_until(executor, lambda: False, WARN_PERIOD_S)
 
 
-@pytest.mark.parametrize("physics_rate_hz, window_s, clock_rate_hz", [
-    (RATE_HZ, 0.1, 100.0), (10 * RATE_HZ, 1.0 / RATE_HZ, RATE_HZ)],
-    ids=["physics-1kHz-windows-of-100", "physics-10kHz-one-point-windows-a-tick-per-state"])
+@pytest.mark.parametrize("physics_rate_hz, window_s, clock_rate_hz, switching", [
+    (RATE_HZ, 0.1, 100.0, "explicit"), (10 * RATE_HZ, 1.0 / RATE_HZ, RATE_HZ, "explicit"),
+    (RATE_HZ, 0.1, 100.0, "implicit_integral")],
+    ids=["physics-1kHz-windows-of-100", "physics-10kHz-one-point-windows-a-tick-per-state",
+         "implicit-integral-its-state-reset-with-the-plant"])
 def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path, physics_rate_hz, window_s,
-                                                       clock_rate_hz):
+                                                       clock_rate_hz, switching):
+    """implicit_integral: the warm-up's states are integrated too, and the plant's ~/reset (epoch 1)
+    starts a new run, the law afresh: only then does the graph equal the in-process run."""
     node, executor = probe
     states, diagnostics = {}, {}
     diagnostics_sub = node.create_subscription(
@@ -156,7 +160,7 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path,
     try:
         wall_start = time.monotonic()
         processes.append(start("fxtsmc_controller.controller_node", ros_env, tmp_path,
-                               "--params-file", str(PAPER_YAML)))
+                               "--params-file", str(PAPER_YAML), "-p", f"switching:={switching}"))
         # time_grid_hz = physics rate: the reference is sampled at step·(1/f), as in-process.
         processes.append(start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
                                "-p", f"time_grid_hz:={physics_rate_hz}", "-p", f"window_s:={window_s}"))
@@ -195,8 +199,13 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path,
     for heard in (states, diagnostics):  # the warm-up's
         for ns in [ns for ns in heard if ns >= WARM_UP_NS]:
             del heard[ns]
-    tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=RATE_HZ,
-                           physics_rate_hz=physics_rate_hz, duration_s=DURATION_S)
+    from fxtsmc_controller.laws import law_for_robot
+    from fxtsmc_controller.sampled_law import Switching
+
+    scenario = get_scenario("paper68")
+    tape = run_closed_loop(scenario=scenario, control_rate_hz=RATE_HZ, physics_rate_hz=physics_rate_hz,
+                           duration_s=DURATION_S,
+                           controller=law_for_robot(scenario.robot, switching=Switching(switching)))
     stamps = [fx.time_to_ns(k / RATE_HZ) for k in range(tape.t.size + 1)]
     assert sorted(states) == stamps  # every state once (a republished one keeps its stamp)
     graph = [fx.joint_state_from_msg(states[ns], JOINTS) for ns in stamps]
