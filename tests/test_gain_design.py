@@ -29,6 +29,7 @@ def inputs(**changes) -> DesignInputs:
     values = dict(
         joints=("shoulder", "wrist"), effort_limits=np.array([100.0, 10.0]),
         effective_inertia=np.array([0.5, 4e-4]), inertia_coupling=1.6, inertia_peak=np.array([2.0, 5e-4]),
+        inverse_inertia_floor=np.array([0.5, 2000.0]),
         joint_load=np.array([40.0, 0.2]), scenario_load=np.array([30.0, 0.1]), perturbation_bound=0.5,
         initial_error=np.radians([-10.0, 10.0]), initial_error_rate=np.zeros(2), control_period_s=1e-3,
         settling_tolerance_rad=1e-3,
@@ -62,6 +63,7 @@ def test_each_gain_follows_its_rule_from_the_bounds():
     # m̂ = w / c: every eigenvalue of H⁻¹ diag m̂ at most 1 where the sampled coupling holds
     assert design.inertia_bound.tolist() == pytest.approx([0.5 / 1.6, 4e-4 / 1.6])
     assert design.torque_limit.tolist() == [100.0, 10.0]
+    assert design.integral_gain.tolist() == pytest.approx((design.inertia_bound * [0.5, 2000.0] / 4).tolist())
     assert not theorem_violations(gains)
 
 

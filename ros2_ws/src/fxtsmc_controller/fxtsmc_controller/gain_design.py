@@ -27,6 +27,8 @@ the scenario's perturbation bound δ and initial errors, and the control period 
             within half the tolerance on every joint; otherwise implicit, whose predicted offset is
             e_i ≈ h (max_t |τ_d,i| + a_i) / (m̂_i r) on the scenario. The tolerance: the suite's
             settling tolerance (inputs.settling_tolerance_rad), or twice the prediction.
+  integral_gain  α_i = m̂_i min_q (H⁻¹)_ii / 4 (fxtsmc_controller.integral_analysis): written so
+            that the implicit_integral variant can be switched to (`switching`), not chosen here.
   torque_limit  the URDF's effort limits.
 """
 
@@ -38,6 +40,7 @@ import math
 import numpy as np
 
 from fxtsmc_controller.gains import Gains, theorem_violations
+from fxtsmc_controller.integral_analysis import integral_gain_from_floor
 from fxtsmc_controller.law import sliding_surface
 from fxtsmc_controller.theory import (TAU_E_SLOPE_AT_ZERO, Lemma1Bound, ReferenceBounds, RobotBounds,
                                       lemma1_bound, mu_s)
@@ -57,6 +60,7 @@ class DesignInputs:
     effective_inertia: np.ndarray  # w_i = min 1/(H⁻¹)_ii, kg·m²
     inertia_coupling: float  # c = max λ(H⁻¹ diag w)
     inertia_peak: np.ndarray  # max_q H_ii(q), kg·m²
+    inverse_inertia_floor: np.ndarray  # min_q (H(q)⁻¹)_ii, 1/(kg·m²)
     joint_load: np.ndarray  # ℓ_i, N·m: max(workspace gravity peak, reference torque peak) + perturbation peak
     scenario_load: np.ndarray  # N·m: reference torque peak + perturbation peak
     perturbation_bound: float  # δ = ‖a‖ of Assumption 1, N·m
@@ -76,6 +80,7 @@ class GainDesign:
     gains: Gains
     torque_limit: np.ndarray
     inertia_bound: np.ndarray
+    integral_gain: np.ndarray  # α of implicit_integral
     switching: str
     tolerance_rad: float
     predicted_error_rad: np.ndarray  # the chosen variant's steady band or offset per joint
@@ -90,7 +95,8 @@ class GainDesign:
         control_period_s, inertia_bound)."""
         return {"joints": list(self.inputs.joints), **self.gains.as_dict(),
                 "torque_limit": self.torque_limit.tolist(), "law": "fxtsmc", "switching": self.switching,
-                "control_period_s": self.inputs.control_period_s, "inertia_bound": self.inertia_bound.tolist()}
+                "control_period_s": self.inputs.control_period_s, "inertia_bound": self.inertia_bound.tolist(),
+                "integral_gain": self.integral_gain.tolist()}
 
     def conditions(self) -> list[tuple[str, bool, str]]:
         """Theorem 1's conditions with these gains and bounds: (name, holds, detail)."""
@@ -152,6 +158,7 @@ def design_gains(inputs: DesignInputs, paper_surface: bool = False) -> GainDesig
     predicted = explicit_band if explicit else implicit_offset
     return GainDesign(
         inputs=inputs, gains=gains, torque_limit=u.copy(), inertia_bound=inertia_bound,
+        integral_gain=integral_gain_from_floor(inertia_bound * np.asarray(inputs.inverse_inertia_floor, float)),
         switching="explicit" if explicit else "implicit",
         tolerance_rad=max(inputs.settling_tolerance_rad, 2.0 * float(predicted.max())),
         predicted_error_rad=predicted, explicit_band_rad=explicit_band, implicit_offset_rad=implicit_offset,

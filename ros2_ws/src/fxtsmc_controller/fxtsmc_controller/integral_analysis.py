@@ -40,7 +40,12 @@ def inertia_ratios(mass_matrices, inertia_bound) -> np.ndarray:
 
 def integral_gain_rule(mass_matrices, inertia_bound) -> np.ndarray:
     """α_i = min over the samples of m̂_i (H⁻¹)_ii, divided by CRITICAL_DAMPING_DIVISOR."""
-    return inertia_ratios(mass_matrices, inertia_bound).min(axis=0) / CRITICAL_DAMPING_DIVISOR
+    return integral_gain_from_floor(inertia_ratios(mass_matrices, inertia_bound).min(axis=0))
+
+
+def integral_gain_from_floor(ratio_floor) -> np.ndarray:
+    """α_i from ρ_min,i = min_q m̂_i (H⁻¹)_ii (the rule, for callers that sampled it themselves)."""
+    return np.asarray(ratio_floor, float) / CRITICAL_DAMPING_DIVISOR
 
 
 def loop_matrix(inverse_mass, inertia_bound, integral_gain, rate, period_s) -> np.ndarray:

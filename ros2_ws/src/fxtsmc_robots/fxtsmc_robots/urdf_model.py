@@ -164,6 +164,7 @@ class JointLoadSamples(NamedTuple):
     effective_inertia: np.ndarray  # w_i = min over the samples of 1/(H(q)⁻¹)_ii, kg·m²
     inertia_coupling: float  # max over the samples of λ_max(H(q)⁻¹ diag w) (≥ 1)
     inertia_peak: np.ndarray  # max over the samples of H_ii(q), kg·m²
+    inverse_inertia_floor: np.ndarray  # min over the samples of (H(q)⁻¹)_ii, 1/(kg·m²)
     gravity_peak: np.ndarray  # max over the samples of |g_i(q)|, N·m
     reference_peak: np.ndarray  # max along the given trajectory of |(H q̈_d + C q̇_d + D q̇_d + g)_i|, N·m
     n_samples: int
@@ -174,7 +175,7 @@ def sample_joint_loads(robot, q_d, q_dot_d, q_ddot_d, n_samples: int = 2000, see
                        gravity: float = 9.81) -> JointLoadSamples:
     """Per-joint inertia and load of a RobotSpec: over `n_samples` workspace samples
     (`_workspace_samples`) the smallest effective inertia 1/(H⁻¹)_ii, the largest λ(H⁻¹ diag w),
-    the largest H_ii and the largest |g_i|; along the trajectory q_d, q̇_d, q̈_d (shape (m, n) each) the largest
+    the largest H_ii, the smallest (H⁻¹)_ii and the largest |g_i|; along the trajectory q_d, q̇_d, q̈_d (shape (m, n) each) the largest
     |(H q̈_d + C q̇_d + D q̇_d + g)_i|, the torque that tracks it (D the row's damping)."""
     q, _ = _workspace_samples(robot, n_samples, seed)
     zero, damping = [0.0] * robot.n_joints, np.asarray(robot.damping, dtype=float)
@@ -189,6 +190,7 @@ def sample_joint_loads(robot, q_d, q_dot_d, q_ddot_d, n_samples: int = 2000, see
     coupling = float(np.max(np.linalg.eigvals(inverse_mass * effective_inertia[None, None, :]).real))
     return JointLoadSamples(effective_inertia=effective_inertia, inertia_coupling=coupling,
                             inertia_peak=np.max(np.diagonal(mass, axis1=1, axis2=2), axis=0),
+                            inverse_inertia_floor=np.min(np.diagonal(inverse_mass, axis1=1, axis2=2), axis=0),
                             gravity_peak=gravity_peak, reference_peak=np.max(along, axis=0),
                             n_samples=int(n_samples), seed=int(seed))
 

@@ -89,6 +89,7 @@ def design_inputs(robot, scenario, control_period_s: float, samples: int, seed: 
         effective_inertia=loads.effective_inertia,
         inertia_coupling=loads.inertia_coupling,
         inertia_peak=loads.inertia_peak,
+        inverse_inertia_floor=loads.inverse_inertia_floor,
         joint_load=np.maximum(loads.gravity_peak, loads.reference_peak) + scenario.perturbation.amplitude,
         scenario_load=loads.reference_peak + scenario.perturbation.amplitude,
         perturbation_bound=scenario.perturbation.bound,
