@@ -27,6 +27,7 @@ import functools
 from pathlib import Path
 
 from fxtsmc_controller.gains import Gains
+from fxtsmc_controller.sampled_law import Switching
 from fxtsmc_robots.robots import ROBOTS, RobotSpec, controller_parameters, get_robot
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -41,6 +42,15 @@ class ControllerConfig:
     def ros_parameters(self) -> dict:
         """The controller node's parameters, as the params file's ros__parameters hold them."""
         return dict(self.parameters)
+
+    def switching(self, period_s: float, **overrides) -> Switching:
+        """The file's sampling of the switching term (its `switching`, `boundary_width`,
+        `inertia_bound`, `integral_gain`, where set) at control period `period_s`; `overrides`
+        (variant=..., or a field; None: the file's) win. ValueError as Switching's."""
+        fields = {"variant": self.parameters.get("switching"),
+                  **{name: self.parameters.get(name) for name in ("boundary_width", "inertia_bound", "integral_gain")}}
+        fields.update({name: value for name, value in overrides.items() if value is not None})
+        return Switching(period_s=period_s, **{name: value for name, value in fields.items() if value is not None})
 
 CONFIG_KEYS = ("joints", "inertia_bound", *(field.name for field in dataclasses.fields(Gains)))  # a file must set
 

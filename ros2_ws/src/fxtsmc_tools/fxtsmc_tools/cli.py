@@ -461,17 +461,11 @@ def _switching(args: argparse.Namespace, scenario, parser: argparse.ArgumentPars
     """The Switching of --switching/--boundary-width/--inertia-bound/--integral-gain at
     1/--control-rate (the robot's params file's by default)."""
     from fxtsmc_controller.robot_gains import controller_config
-    from fxtsmc_controller.sampled_law import Switching
 
     config = controller_config(scenario.robot)
-    bound = config.inertia_bound if args.inertia_bound is None else args.inertia_bound
-    boundary_width = config.parameters.get("boundary_width") if args.boundary_width is None else args.boundary_width
-    options = {} if boundary_width is None else {"boundary_width": boundary_width}
-    integral_gain = config.parameters.get("integral_gain") if args.integral_gain is None else args.integral_gain
-    if integral_gain is not None:
-        options["integral_gain"] = integral_gain
     try:
-        switching = Switching(args.switching, period_s=1.0 / args.control_rate, inertia_bound=bound, **options)
+        switching = config.switching(1.0 / args.control_rate, variant=args.switching, inertia_bound=args.inertia_bound,
+                                     boundary_width=args.boundary_width, integral_gain=args.integral_gain)
         switching.sampler(scenario.robot.n_joints)  # its checks against the robot, before the run
     except ValueError as error:
         parser.error(str(error))

@@ -227,11 +227,17 @@ def run_spec(settings: SweepSettings, spec: RunSpec) -> dict:
     from fxtsmc_tools.closed_loop import run_closed_loop
     from fxtsmc_sim.metrics import tape_metrics
 
+    from fxtsmc_controller.laws import PAPER_LAW, law_for_robot
+
     scenario = spec_scenario(settings, spec)
+    config = controller_config(scenario.robot)
+    gains = _resolve_gains(dict(spec.gains), config.gains)
+    law = law_for_robot(scenario.robot, config.parameters.get("law", PAPER_LAW), gains=gains,
+                        torque_limit=config.torque_limit,
+                        switching=config.switching(1.0 / settings.control_rate_hz))  # the file's law and sampling
     tape = run_closed_loop(
         scenario=scenario, control_rate_hz=settings.control_rate_hz, physics_rate_hz=settings.physics_rate_hz,
-        gains=_resolve_gains(dict(spec.gains), controller_config(scenario.robot).gains),
-        duration_s=settings.duration_s,
+        gains=gains, duration_s=settings.duration_s, controller=law,
     )
     metrics = tape_metrics(tape)
     settling = metrics.settling_time_s
