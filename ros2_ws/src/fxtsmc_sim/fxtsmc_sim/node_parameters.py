@@ -75,6 +75,12 @@ PLANT_PARAMETERS = (
     ParameterSpec("real_time_factor", "double", 1.0, "sim s per wall s", (0.0, MAX_REAL_TIME_FACTOR),
                   "free mode: sim seconds per wall second the physics keeps; applied at once (the steps due "
                   "at the old pace first)", exclusive_low=True),
+    ParameterSpec("encoder_counts_per_rev", "integer", 0, "counts/rev", (0, math.inf),
+                  "the published q is quantised as an encoder of this many counts per revolution would give "
+                  "it, round(q/Δ)·Δ with Δ = 2π/N (the velocity stays the true one); 0: exact positions", True),
+    ParameterSpec("coulomb_friction", "double_array", (0.0,), "N·m", (0.0, math.inf),
+                  "Coulomb friction F_c: one value (every joint) or one per joint, acting against q̇ at every "
+                  "physics step (stick-slip, PyBullet's constraint solver); 0: none", True),
 )
 
 TRAJECTORY_PARAMETERS = (

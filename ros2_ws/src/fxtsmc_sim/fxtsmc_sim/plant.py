@@ -6,6 +6,25 @@ the actuator torque τ (held between commands, saturated to the URDF effort limi
 external perturbation τ_p and the viscous friction −Dq̇. PyBullet's own link and joint
 damping are set to zero and its default velocity motors are disabled, so nothing else acts.
 Held joints (e.g. a gripper's fingers) are locked where they load by a stiff position motor.
+
+Realistic sensing and friction (issue 19), both off by default:
+
+- Encoder: with `encoder_counts_per_rev` N > 0 the measured position is q quantised to the
+  encoder's resolution Δ = 2π/N, q_meas = round(q/Δ)·Δ (|q_meas − q| ≤ Δ/2; 2^20 counts give
+  Δ = 5.99e-6 rad). `measured_state()` is what a sensor reports (what the plant node publishes
+  and what the in-process loop's controller gets); `state()` stays the true state. The velocity
+  reported stays the true q̇, as a tachometer (or the drive's own estimate) would give: a
+  controller that should see only the encoder estimates q̇ itself from q_meas
+  (fxtsmc_controller.velocity_estimate, the controller's `velocity_source`), as the sensing study
+  does.
+- Coulomb friction: τ_f,i = −F_c,i·sign(q̇_i), F_c = `coulomb_friction` (N·m per joint), applied
+  by PyBullet's constraint solver at every physics step as a joint velocity motor with target 0
+  and maximum force F_c: the impulse that would stop the joint within the step, bounded by
+  F_c·h. That is stick-slip without regularisation: sliding, the torque is exactly F_c against
+  the velocity the step would otherwise reach; at rest the joint sticks while the other torques
+  on it stay below F_c (static = kinetic friction). Being implicit, it is stable at any physics
+  step, where an explicit F_c·tanh(q̇/ε) needs ε ≥ h·F_c/λ_min(H) (1.2e-2 rad/s for arm3 at
+  10 kHz and 10 N·m) and is viscous below ε. F_c = 0 is the velocity motors disabled, as without it.
 """
 
 from __future__ import annotations
@@ -28,6 +47,37 @@ HELD_JOINT_FORCE = 1.0e6  # N or N·m
 class PlantState(NamedTuple):
     q: np.ndarray  # (n,) rad
     q_dot: np.ndarray  # (n,) rad/s
+
+
+def encoder_resolution(counts_per_rev: int) -> float:
+    """Δ = 2π/N rad of an encoder of N counts per revolution; 0.0 for N = 0 (no quantisation).
+    ValueError unless N is a whole number >= 0 (a bool, a float or a negative one is refused)."""
+    if isinstance(counts_per_rev, bool) or not isinstance(counts_per_rev, (int, np.integer)) or counts_per_rev < 0:
+        raise ValueError(f"encoder_counts_per_rev: must be a whole number >= 0 (0: no quantisation), "
+                         f"got {counts_per_rev!r}")
+    return 2.0 * np.pi / int(counts_per_rev) if counts_per_rev else 0.0
+
+
+def quantised(q: np.ndarray, resolution: float) -> np.ndarray:
+    """q_meas = round(q/Δ)·Δ, the position an encoder of resolution Δ (rad) reports; q itself for Δ = 0."""
+    return q if resolution == 0.0 else np.round(q / resolution) * resolution
+
+
+def coulomb_friction_per_joint(values, n_joints: int) -> np.ndarray:
+    """F_c per joint (n,) N·m from None or () (none), one value (every joint) or n values, each
+    finite and >= 0; ValueError in one line otherwise."""
+    if values is None:
+        return np.zeros(n_joints)
+    try:
+        array = np.array(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"coulomb_friction: must be real numbers in N·m, got {values!r}") from None
+    if array.size not in (0, 1, n_joints):
+        raise ValueError(f"coulomb_friction: needs one value (every joint) or one per joint ({n_joints}), "
+                         f"got {array.size}")
+    if not np.all(np.isfinite(array)) or np.any(array < 0):  # NaN fails isfinite
+        raise ValueError(f"coulomb_friction: every entry must be finite and >= 0 N·m, got {array.tolist()}")
+    return np.zeros(n_joints) if array.size == 0 else np.broadcast_to(array, (n_joints,)).copy()
 
 
 def read_urdf_effort_limits(client: int, body: int, joint_indices: list[int]) -> np.ndarray:
@@ -55,7 +105,9 @@ class PyBulletPlant:
     urdf_path: fixed-base URDF with inertias from file; joint_names: the controlled joints,
     in command order; physics_rate_hz: steps per second; damping: diagonal of D (n,),
     N·m·s/rad; effort_limits: symmetric actuator limits (n,), N·m, defaulting to the URDF's;
-    held_joints: movable joints that are not controlled, locked where the URDF loads them.
+    held_joints: movable joints that are not controlled, locked where the URDF loads them;
+    encoder_counts_per_rev: N of the position encoder (0: exact positions); coulomb_friction: F_c
+    per joint, N·m (None: none). See the module docstring for both.
     """
 
     def __init__(
@@ -68,7 +120,10 @@ class PyBulletPlant:
         effort_limits=None,
         gravity: float = 9.81,
         held_joints: tuple[str, ...] = (),
+        encoder_counts_per_rev: int = 0,
+        coulomb_friction=None,
     ) -> None:
+        self.encoder_resolution = encoder_resolution(encoder_counts_per_rev)
         if not (np.isfinite(physics_rate_hz) and physics_rate_hz > 0):
             raise ValueError(f"physics_rate_hz must be a positive number, got {physics_rate_hz!r}")
         self._client = pybullet.connect(pybullet.DIRECT)
@@ -100,14 +155,17 @@ class PyBulletPlant:
         self._held = [by_name[name] for name in held_joints]
         self._held_positions = [pybullet.getJointState(self._body, j, physicsClientId=cid)[0] for j in self._held]
         n = len(self._joints)
+        self.coulomb_friction = coulomb_friction_per_joint(coulomb_friction, n)
         for link in range(-1, pybullet.getNumJoints(self._body, physicsClientId=cid)):
             pybullet.changeDynamics(
                 self._body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                 maxJointVelocity=MAX_JOINT_VELOCITY, physicsClientId=cid,
             )
-        # Torque control does nothing until the default velocity motors are switched off.
+        # Torque control does nothing until the default velocity motors are switched off; a motor
+        # of target velocity 0 and force F_c left on is the Coulomb friction (module docstring).
         pybullet.setJointMotorControlArray(
-            self._body, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=cid
+            self._body, self._joints, pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * n,
+            forces=self.coulomb_friction.tolist(), physicsClientId=cid
         )
         if self._held:
             m = len(self._held)
@@ -127,11 +185,13 @@ class PyBulletPlant:
         self.reset(np.zeros(n), np.zeros(n))
 
     @classmethod
-    def of_robot(cls, robot, physics_rate_hz: float) -> "PyBulletPlant":
+    def of_robot(cls, robot, physics_rate_hz: float, *, encoder_counts_per_rev: int = 0,
+                 coulomb_friction=None) -> "PyBulletPlant":
         """The plant of a robot row (fxtsmc_robots.robots.RobotSpec): its URDF, joints, D, effort
-        limits and held joints."""
+        limits and held joints; the encoder and friction as the constructor takes them."""
         return cls(urdf_path=robot.urdf_path, joint_names=robot.joint_names, physics_rate_hz=physics_rate_hz,
-                   damping=robot.damping, effort_limits=robot.effort_limits, held_joints=robot.held_joints)
+                   damping=robot.damping, effort_limits=robot.effort_limits, held_joints=robot.held_joints,
+                   encoder_counts_per_rev=encoder_counts_per_rev, coulomb_friction=coulomb_friction)
 
     def reset(self, q, q_dot) -> None:
         """Put the arm at (q, q̇), the held joints where they are locked, time 0, zero torque."""
@@ -185,6 +245,14 @@ class PyBulletPlant:
                 q_dot=np.array([js[1] for js in joint_states]),
             )
         return self._state
+
+    def measured_state(self) -> PlantState:
+        """(q_meas, q̇) now, as the sensors report them: q quantised by the encoder (exact
+        without one; then the same arrays as `state()`), the true q̇."""
+        state = self.state()
+        if self.encoder_resolution == 0.0:
+            return state
+        return PlantState(q=quantised(state.q, self.encoder_resolution), q_dot=state.q_dot)
 
     def step(self, perturbation_torque=None) -> None:
         """Advance one physics step with τ + τ_p − Dq̇ (q̇ at the start of the step).

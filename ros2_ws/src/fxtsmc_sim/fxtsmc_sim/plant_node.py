@@ -38,6 +38,8 @@ as key/value strings (free_running.status_values): in free mode the real-time fa
 applied, superseded and stale, each command's latency (wall time from the state's publication to
 the command answering it: p50, p99, p99.9, max) and the delay in physics steps with which each
 took effect; a last one when the plant stops.
+With `encoder_counts_per_rev` the published q is the encoder's (the velocity the true one) and with
+`coulomb_friction` the joints have Coulomb friction (fxtsmc_sim.plant).
 The robot is the scenario's, or any URDF's (`urdf`, a file, or `robot_description`, its XML
 text; `scenario` then reads the robot's name): its joint names are in every message.
 Parameters: the table in fxtsmc_sim.node_parameters; `perturbation`, `watchdog_timeout_s`,
@@ -70,7 +72,7 @@ from fxtsmc_sim.perturbation import perturbation_table
 from fxtsmc_sim.node_parameters import (
     PLANT_PARAMETERS, ROBOT_SOURCES, declare_scenario_table, mode_rule, plant_rates_rule,
 )
-from fxtsmc_sim.plant import PyBulletPlant
+from fxtsmc_sim.plant import PyBulletPlant, coulomb_friction_per_joint, encoder_resolution
 
 HANDSHAKE_PERIOD_S = 0.01  # wall; how often the plant checks matching and answer timeouts
 WARN_PERIOD_S = 2.0
@@ -102,8 +104,15 @@ class PlantNode(Node):
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PLANT_PARAMETERS, parameters))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         robot = self._scenario.robot
+        try:  # the sensing rows first: their own one-line refusals (plant.encoder_resolution, ...)
+            encoder_resolution(values["encoder_counts_per_rev"])
+            coulomb_friction_per_joint(values["coulomb_friction"], robot.n_joints)
+        except ValueError as error:
+            raise ParameterError(str(error)) from None
         try:
-            self._plant = PyBulletPlant.of_robot(robot, physics_rate_hz)
+            self._plant = PyBulletPlant.of_robot(robot, physics_rate_hz,
+                                                 encoder_counts_per_rev=values["encoder_counts_per_rev"],
+                                                 coulomb_friction=values["coulomb_friction"])
         except ValueError as error:  # a URDF that passed urdf_robot's checks, which PyBullet still refuses
             source = next((name for name in ROBOT_SOURCES if values[name]), "scenario")
             raise ParameterError(f"{source}: {error}") from None
@@ -164,7 +173,7 @@ class PlantNode(Node):
         due, the state is published `again` or it is the last, and /perturbation from it to the
         next tick when a tick is due or the window published no longer holds."""
         t_ns = fx.time_to_ns(self._plant.time)
-        state = self._plant.state()
+        state = self._plant.measured_state()  # q as the encoder gives it (plant.py)
         self._state_pub.publish(wire.joint_state_bytes(
             self._plant.joint_names, state.q, state.q_dot, self._plant.applied_torque, t_ns))
         self._waiting_ns, self._published_at = t_ns, time.monotonic()
