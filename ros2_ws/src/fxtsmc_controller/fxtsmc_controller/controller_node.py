@@ -12,6 +12,9 @@ stamps it receives: it does not subscribe to /clock (use_sim_time stays false).
 The law is the `law` parameter (the paper's, or a comparison law with the exact model of
 arm3), its switching term sampled as `switching` says. New gains, law or
 variant are validated in the on-set callback and swapped in whole at the next control step.
+The law's q̇ is the joint state's velocity, or with `velocity_source` filtered_difference the
+estimate from the positions (velocity_estimate.FilteredDifference, cutoff `velocity_filter_hz`):
+updated once per state answered (a republished stamp is not counted twice) and reset with the run.
 
 Stamps follow the loop's one rule (interface.StampRule), judged against the last state
 answered: a joint state or a reference window whose first point is stamped before t = 0, or
@@ -53,10 +56,11 @@ from fxtsmc_controller.gains import Gains, theorem_violations
 from fxtsmc_controller.laws import law_for_robot
 from fxtsmc_controller.parameters import (
     LAW_PARAMETERS, PARAMETERS, SPECS, gains_from_parameters, joints_from_parameter,
-    law_from_parameters, torque_limit_from_parameter,
+    law_from_parameters, torque_limit_from_parameter, velocity_from_parameters,
 )
 from fxtsmc_controller.reference_points import ReferencePoints
 from fxtsmc_controller.sampled_law import Switching
+from fxtsmc_controller.velocity_estimate import FilteredDifference, velocity_filter_problem
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_msgs_py.node_main import spin_node
@@ -83,9 +87,13 @@ class ControllerNode(Node):
         limit = torque_limit_from_parameter(values["torque_limit"], gains.n_joints)
         law = law_from_parameters((values["law"], Switching()), {n: values[n] for n in LAW_PARAMETERS},
                                   gains.n_joints)
-        for result in (joints, limit, law):
+        velocity = velocity_from_parameters(values, law[1].period_s)
+        for result in (joints, limit, law, velocity):
             if isinstance(result, str):
                 raise ParameterError(result)
+        # q̇ estimated from the positions (None: the joint state's velocity)
+        self._velocity_estimate = (FilteredDifference(velocity[1], gains.n_joints)
+                                   if velocity[0] == "filtered_difference" else None)
         self._joints, self._gains, self._torque_limit = joints, gains, limit
         self._law_choice = law  # (name, Switching)
         try:
@@ -152,6 +160,11 @@ class ControllerNode(Node):
         law = law_from_parameters(law, changes, gains.n_joints)
         if isinstance(law, str):
             return SetParametersResult(successful=False, reason=law)
+        if self._velocity_estimate is not None:  # a new control period keeps the filter below Nyquist
+            if velocity_filter_problem(self._velocity_estimate.cutoff_hz, law[1].period_s):
+                return SetParametersResult(successful=False, reason=(
+                    f"control_period_s: {law[1].period_s:g} s puts the Nyquist frequency at or below "
+                    f"velocity_filter_hz ({self._velocity_estimate.cutoff_hz:g} Hz, read-only)"))
         try:
             built = self._build_law(gains, limit, law)
         except ValueError as error:  # a comparison law on a robot without a model
@@ -169,6 +182,8 @@ class ControllerNode(Node):
         self._answered, self._pending_state = None, None
         self._references.clear()
         self._error_window.clear()
+        if self._velocity_estimate is not None:
+            self._velocity_estimate.reset()
         self._law = self._build_law(self._gains, self._torque_limit, self._law_choice)  # any memory afresh
         self.get_logger().info(f"new run (reset epoch {self._stamps.run_epoch}) from t = {t_ns / 1e9:.9f} s")
 
@@ -265,8 +280,9 @@ class ControllerNode(Node):
             self._counters["gain_updates"] += 1
             if self._law_choice[1].period_s != self._error_window.period_s:  # bins of the new control period
                 self._error_window = ErrorWindow(self._gains.n_joints, self._law_choice[1].period_s)
+        q_dot = state.q_dot if self._velocity_estimate is None else self._velocity_estimate.update(state.t_ns, state.q)
         try:
-            terms = self._law(state.q, state.q_dot, (reference.q_d, reference.q_dot_d, reference.q_ddot_d))
+            terms = self._law(state.q, q_dot, (reference.q_d, reference.q_dot_d, reference.q_ddot_d))
         except ValueError as error:  # a comparison law given a reference without accelerations
             self._counters["bad_references"] += 1
             self.get_logger().warning(f"no command: {error}", throttle_duration_sec=WARN_PERIOD_S)

@@ -25,7 +25,8 @@ import numpy as np
 from fxtsmc_controller.gains import PAPER_GAINS, GainError, Gains
 from fxtsmc_controller.laws import LAW_NAMES, PAPER_LAW
 from fxtsmc_controller.sampled_law import ARM3_INERTIA_BOUND, DEFAULT_BOUNDARY_WIDTH, SWITCHING_VARIANTS, Switching
-from fxtsmc_msgs_py.parameter_table import ParameterSpec
+from fxtsmc_controller.velocity_estimate import DEFAULT_VELOCITY_FILTER_HZ, VELOCITY_SOURCES, velocity_choice
+from fxtsmc_msgs_py.parameter_table import ParameterSpec, check_values
 from fxtsmc_robots.robots import controller_parameters
 
 # Defaults without a params file: arm3's (fxtsmc_robots: its URDF effort limits, joint names).
@@ -66,6 +67,13 @@ PARAMETERS = (
     ParameterSpec("inertia_bound", "double_array", ARM3_INERTIA_BOUND, "kg·m²", (0.0, math.inf),
                   "m̂ per joint of the implicit variant, a conservative inertia bound: every "
                   "eigenvalue of H(q)⁻¹ diag(m̂) below 2 wherever the arm goes"),
+    ParameterSpec("velocity_source", "string", VELOCITY_SOURCES[0], "", None,
+                  "the q̇ the law uses: measured (the joint state's velocity) or filtered_difference (estimated "
+                  "from the positions, velocity_estimate; for an encoder without a velocity)", True,
+                  VELOCITY_SOURCES),
+    ParameterSpec("velocity_filter_hz", "double", DEFAULT_VELOCITY_FILTER_HZ, "Hz", (0.0, math.inf),
+                  "cutoff f_c of filtered_difference's first-order low-pass; below 1/(2 control_period_s)",
+                  True, exclusive_low=True),
 )
 # The parameters that choose the law and its sampling, checked by `law_from_parameters`.
 LAW_PARAMETERS = ("law", "switching", "control_period_s", "boundary_width", "inertia_bound")
@@ -152,6 +160,17 @@ def law_from_parameters(current: tuple[str, Switching], changes: dict, n_joints:
         for field, name in (("variant:", "switching:"), ("period_s:", "control_period_s:")):
             message = message.replace(field, name, 1) if message.startswith(field) else message
         return message
+
+
+def velocity_from_parameters(values: dict, control_period_s: float) -> tuple[str, float] | str:
+    """(velocity_source, velocity_filter_hz) of the node's values, each checked by its row and the
+    cutoff against the control period's Nyquist frequency (velocity_estimate.velocity_choice), or
+    an error string naming the parameter."""
+    rows = [SPECS["velocity_source"], SPECS["velocity_filter_hz"]]
+    checked = check_values(rows, values)
+    if isinstance(checked, str):
+        return checked
+    return velocity_choice(checked["velocity_source"], checked["velocity_filter_hz"], control_period_s)
 
 
 def joints_from_parameter(value, n_joints: int) -> tuple[str, ...] | str:
