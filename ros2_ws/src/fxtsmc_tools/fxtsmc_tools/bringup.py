@@ -43,6 +43,10 @@ class BringupPlan:
     real_time_factor: float = 1.0  # free mode: sim seconds per wall second
     urdf: Path | None = None  # the robot's URDF file (plant and trajectory nodes); None: the scenario's robot
     params_file: Path | None = None  # the controller's parameters; None: the scenario robot's (params_file_for)
+    # realistic sensing (docs/sensing.md): the plant's encoder and friction, the controller's velocity
+    encoder_counts_per_rev: int = 0  # 0: exact positions
+    coulomb_friction: tuple = (0.0,)  # N·m, one value (every joint) or one per joint; 0: none
+    velocity_filter_hz: float | None = None  # the controller's filtered_difference cutoff; None: measured
 
     def scenario_spec(self):
         """The Scenario that runs (fxtsmc_sim.robot_source.scenario_of)."""
@@ -72,17 +76,22 @@ def node_parameters(plan: BringupPlan) -> dict[str, dict]:
     come from the robot's params file, these after it). A URDF robot's plant and trajectory get
     its `urdf` (their `scenario` then reads the robot's name) instead of `scenario`."""
     robot = {"urdf": str(plan.urdf)} if plan.urdf is not None else {"scenario": plan.scenario}
+    # the sensing parameters only when asked for: a plan without them sets what it always did
+    sensing = {**({"encoder_counts_per_rev": plan.encoder_counts_per_rev} if plan.encoder_counts_per_rev else {}),
+               **({"coulomb_friction": list(plan.coulomb_friction)} if any(plan.coulomb_friction) else {})}
+    velocity = ({} if plan.velocity_filter_hz is None else
+                {"velocity_source": "filtered_difference", "velocity_filter_hz": plan.velocity_filter_hz})
     return {
         "fxtsmc_trajectory": {**robot, "time_grid_hz": plan.physics_rate_hz,
                               "control_rate_hz": plan.control_rate_hz, "horizon_s": plan.duration_s},
         "fxtsmc_controller": {"law": plan.law, "switching": plan.switching,
-                              "control_period_s": 1.0 / plan.control_rate_hz},
+                              "control_period_s": 1.0 / plan.control_rate_hz, **velocity},
         "fxtsmc_plant": {**robot, "mode": plan.mode, "duration_s": plan.duration_s,
                          "physics_rate_hz": plan.physics_rate_hz, "control_rate_hz": plan.control_rate_hz,
                          "autostart": False,
                          # recorded: state 0 waits until the plant's own writer has matched the recorder too
                          "min_subscribers": 1 if plan.bag_dir is None else 2,
-                         **({"real_time_factor": plan.real_time_factor} if plan.mode == "free" else {})},
+                         **({"real_time_factor": plan.real_time_factor} if plan.mode == "free" else {}), **sensing},
     }
 
 

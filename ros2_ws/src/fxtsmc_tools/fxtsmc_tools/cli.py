@@ -234,6 +234,10 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.continuous and args.urdf is not None:
         parser.error(analytic_model_refusal("--continuous needs", f"the URDF robot of {args.urdf}"))
     scenario, duration = _scenario_and_duration(args, parser, in_process=not args.continuous)
+    if args.continuous and (args.encoder_counts or args.coulomb_friction is not None
+                            or args.velocity_estimate != "measured" or args.velocity_filter_hz is not None):
+        parser.error("--continuous integrates the analytic model with the exact state; it takes no "
+                     "--encoder-counts, --coulomb-friction, --velocity-estimate or --velocity-filter-hz")
     if args.continuous:
         if (args.law, args.switching) != (None, None):
             parser.error("--continuous evaluates the paper's law as printed; it takes no --law or --switching")
@@ -243,10 +247,11 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if (args.solver, args.max_step, args.rtol, args.zero_crossing) != ("rk45", 1e-4, 1e-3, False):
         parser.error("--solver, --max-step, --rtol and --zero-crossing need --continuous")
     controller = _controller(args, scenario, parser)
+    sensing = sensing_options(args, scenario, parser)
     start = time.perf_counter()
     tape = run_closed_loop(
         scenario=scenario, control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate,
-        duration_s=duration, controller=controller,
+        duration_s=duration, controller=controller, **sensing,
     )
     wall = time.perf_counter() - start
     result = {
@@ -257,6 +262,7 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         "duration_s": duration,
         "law": args.law,
         "switching": args.switching,
+        **sensing,
         **tape_metrics(tape).as_dict(),
         "wall_time_s": wall,
         "steps_per_s": round(duration * args.physics_rate) / wall,
@@ -376,12 +382,16 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.real_time_factor is not None and args.mode != "free":
         parser.error("--real-time-factor paces a free-running plant; add --mode free (lockstep runs as fast "
                      "as the graph answers)")
+    sensing = sensing_options(args, scenario, parser)
     plan = BringupPlan(scenario=scenario.name, mode=args.mode, duration_s=duration,
                        control_rate_hz=args.control_rate, physics_rate_hz=args.physics_rate, bag_dir=bag_dir,
                        law=args.law, switching=args.switching, composed=not args.separate,
                        real_time_factor=args.real_time_factor or 1.0,
                        urdf=None if args.urdf is None else Path(args.urdf),
-                       params_file=None if args.params is None else Path(args.params))
+                       params_file=None if args.params is None else Path(args.params),
+                       encoder_counts_per_rev=sensing["encoder_counts_per_rev"],
+                       coulomb_friction=tuple(sensing["coulomb_friction"]),
+                       velocity_filter_hz=sensing["velocity_filter_hz"])
     if args.domain is not None:
         try:
             _join_domain(args.domain)
@@ -475,6 +485,57 @@ def _switching(args: argparse.Namespace, scenario, parser: argparse.ArgumentPars
     return switching
 
 
+def sensing_options(args: argparse.Namespace, scenario, parser: argparse.ArgumentParser) -> dict:
+    """run_closed_loop's sensing keywords from --encoder-counts, --coulomb-friction, --velocity-estimate
+    and --velocity-filter-hz (docs/sensing.md), each checked by the module that uses it; argparse's
+    error otherwise. coulomb_friction: one value per joint."""
+    from fxtsmc_controller.velocity_estimate import DEFAULT_VELOCITY_FILTER_HZ, velocity_filter_problem
+    from fxtsmc_sim.plant import coulomb_friction_per_joint
+
+    try:
+        friction = coulomb_friction_per_joint(args.coulomb_friction, scenario.robot.n_joints)
+    except ValueError as error:
+        parser.error(f"--{error}".replace("coulomb_friction", "coulomb-friction", 1))
+    cutoff = None
+    if args.velocity_estimate == "filtered_difference":
+        cutoff = DEFAULT_VELOCITY_FILTER_HZ if args.velocity_filter_hz is None else args.velocity_filter_hz
+        if velocity_filter_problem(cutoff, 1.0 / args.control_rate):
+            parser.error(f"--velocity-filter-hz must be below the Nyquist frequency of --control-rate "
+                         f"{args.control_rate:g} Hz ({0.5 * args.control_rate:g} Hz), got {cutoff:g}")
+    elif args.velocity_filter_hz is not None:
+        parser.error("--velocity-filter-hz goes with --velocity-estimate filtered_difference")
+    return {"encoder_counts_per_rev": args.encoder_counts, "coulomb_friction": friction.tolist(),
+            "velocity_filter_hz": cutoff}
+
+
+def add_sensing_arguments(command: argparse.ArgumentParser) -> None:
+    """--encoder-counts, --coulomb-friction, --velocity-estimate, --velocity-filter-hz (sensing_options)."""
+    from fxtsmc_controller.velocity_estimate import DEFAULT_VELOCITY_FILTER_HZ, VELOCITY_SOURCES
+
+    command.add_argument("--encoder-counts", type=whole_number(0), default=0, metavar="N",
+                         help="the plant quantises q as an encoder of N counts per revolution (2^20 = 1048576: "
+                              "6.0e-6 rad); default 0, exact")
+    command.add_argument("--coulomb-friction", type=_non_negative_list, default=None, metavar="F1,F2,...",
+                         help="Coulomb friction of the joints, N·m: one value for every joint or one per joint "
+                              "(default none)")
+    command.add_argument("--velocity-estimate", choices=VELOCITY_SOURCES, default=VELOCITY_SOURCES[0],
+                         help="the controller's q̇: measured (the plant's) or filtered_difference (from the "
+                              "positions; default measured)")
+    command.add_argument("--velocity-filter-hz", type=positive_number, default=None, metavar="F",
+                         help=f"with --velocity-estimate filtered_difference: the low-pass cutoff, below half "
+                              f"the control rate (default {DEFAULT_VELOCITY_FILTER_HZ:g})")
+
+
+def _non_negative_list(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        values = ()
+    if not values or not all(math.isfinite(v) and v >= 0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers >= 0, got {text!r}")
+    return values
+
+
 def _number_list(text: str) -> tuple[float, ...]:
     try:
         return tuple(positive_number(part) for part in text.split(","))
@@ -533,6 +594,7 @@ def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
                          help="φ of --switching boundary_layer (default: the params file's, else 0.05)")
     command.add_argument("--inertia-bound", type=_number_list, default=None, metavar="M1,M2,...",
                          help="m̂ per joint of --switching implicit, kg·m² (default: the robot's, robot_gains)")
+    add_sensing_arguments(command)
 
 
 def _robot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

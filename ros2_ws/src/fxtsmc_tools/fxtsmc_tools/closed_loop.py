@@ -3,6 +3,12 @@
 The control law is sampled at the control rate and its torque held (zero-order hold) over
 the physics steps in between; τ_p acts at every physics step. No ROS: the ROS graph wires
 the same parts through messages.
+
+Realistic sensing (issue 19), as the plant and controller nodes do it: the controller is given
+the plant's measured state (q quantised by the encoder, fxtsmc_sim.plant) and, with a velocity
+filter, its own estimate of q̇ from those positions (fxtsmc_controller.velocity_estimate, the
+stamps the plant node would put on them); the tape keeps the true q, q̇ beside what the
+controller was given (q_sensed, q_dot_sensed).
 """
 
 from __future__ import annotations
@@ -16,6 +22,8 @@ from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import LawTerms
 from fxtsmc_controller.laws import law_for_robot
 from fxtsmc_controller.robot_gains import controller_config
+from fxtsmc_controller.velocity_estimate import FilteredDifference
+from fxtsmc_msgs_py.interface import time_to_ns
 from fxtsmc_sim.perturbation import perturbation_table
 from fxtsmc_sim.plant import PyBulletPlant, physics_steps_per_control_step
 from fxtsmc_sim.reference import ReferenceSample, SinusoidSum
@@ -75,6 +83,8 @@ class Tape:
     tau_p: np.ndarray
     s: np.ndarray
     k: np.ndarray
+    q_sensed: np.ndarray | None = None
+    q_dot_sensed: np.ndarray | None = None
 
     @property
     def e(self) -> np.ndarray:
@@ -120,6 +130,9 @@ def run_closed_loop(
     duration_s: float | None = None,
     controller: Controller | None = None,
     command_delay_steps=0,
+    encoder_counts_per_rev: int = 0,
+    coulomb_friction=None,
+    velocity_filter_hz: float | None = None,
 ) -> Tape:
     """Run `scenario` and return its tape (deterministic). The controller is the paper's law
     with `gains` and the torque limit of the robot's controller configuration
@@ -129,7 +142,12 @@ def run_closed_loop(
     command_delay_steps: physics steps from a state to the step its command takes effect at
     (an int, or one per control step: a latency that varies), as a graph's latency delays it;
     until then the torque held is the last command that took effect (zero at first), and
-    commands take effect in the order they arrive. 0 is the lockstep loop."""
+    commands take effect in the order they arrive. 0 is the lockstep loop.
+
+    encoder_counts_per_rev, coulomb_friction: the plant's (fxtsmc_sim.plant: 0 and None, none);
+    velocity_filter_hz: the controller's q̇ is estimated from the positions it is given by
+    filtered differences at this cutoff (velocity_estimate.FilteredDifference; None: the
+    plant's velocity, as the controller's velocity_source `measured`)."""
     # The robot's configuration (its params file) only where the default controller needs it: a
     # robot row without a params file runs with a `controller` of its own.
     config = controller_config(scenario.robot) if controller is None else None
@@ -147,10 +165,12 @@ def run_closed_loop(
     if controller is None:  # the paper's law, explicit (law_for_robot's default)
         torque_limit = np.asarray(config.torque_limit, dtype=float)  # the controller's (≤ the actuators')
         controller = law_for_robot(robot, gains=gains, torque_limit=torque_limit)
-    signals = {name: np.empty((m, n)) for name in TAPE_SIGNALS}
+    estimator = None if velocity_filter_hz is None else FilteredDifference(velocity_filter_hz, n)
+    signals = {name: np.empty((m, n)) for name in (*TAPE_SIGNALS, "q_sensed", "q_dot_sensed")}
     k_gain = np.empty(m)
     reference, perturbation = scenario.reference, scenario.perturbation
-    with PyBulletPlant.of_robot(robot, physics_rate_hz) as plant:
+    with PyBulletPlant.of_robot(robot, physics_rate_hz, encoder_counts_per_rev=encoder_counts_per_rev,
+                                coulomb_friction=coulomb_friction) as plant:
         plant.reset(scenario.q0, scenario.q_dot0)
         tau_p = perturbation_table(perturbation, m * substeps, plant.time_step)
         signals["tau_p"][:] = tau_p[::substeps]  # τ_p at each control step's first physics step
@@ -158,9 +178,10 @@ def run_closed_loop(
         references = reference_table(reference, np.arange(m) * substeps * plant.time_step)
         arrivals = {}  # physics step -> the command that takes effect there (the last to arrive)
         for i in range(m):
-            state = plant.state()
+            state, sensed = plant.state(), plant.measured_state()
+            q_dot_sensed = sensed.q_dot if estimator is None else estimator.update(time_to_ns(plant.time), sensed.q)
             ref = references[i]
-            terms = controller(state.q, state.q_dot, ref)
+            terms = controller(sensed.q, q_dot_sensed, ref)
             arrivals[i * substeps + delays[i]] = terms.tau
             for j, row in enumerate(tau_p_rows[i * substeps:(i + 1) * substeps]):
                 command = arrivals.pop(i * substeps + j, None)
@@ -170,6 +191,7 @@ def run_closed_loop(
                     signals["tau"][i] = plant.applied_torque  # held over this control step's first physics step
                 plant.step(row)
             signals["q"][i], signals["q_dot"][i] = state.q, state.q_dot
+            signals["q_sensed"][i], signals["q_dot_sensed"][i] = sensed.q, q_dot_sensed
             signals["q_d"][i], signals["q_dot_d"][i] = ref.q_d, ref.q_dot_d
             signals["s"][i], k_gain[i] = terms.s, terms.k
     return Tape(
