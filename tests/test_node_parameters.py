@@ -61,7 +61,8 @@ def test_every_table_declares_each_name_once_and_its_defaults_pass_its_own_check
 def test_read_only_is_what_a_running_node_could_not_honour():
     plant_read_only = {s.name for s in PLANT_PARAMETERS if s.read_only}
     assert plant_read_only == {"scenario", "urdf", "robot_description", "physics_rate_hz", "control_rate_hz", "mode",
-                               "duration_s", "clock_rate_hz", "min_subscribers", "autostart"}
+                               "duration_s", "clock_rate_hz", "min_subscribers", "autostart",
+                               "encoder_counts_per_rev", "coulomb_friction"}  # the plant's sensors and friction
     assert {s.name for s in TRAJECTORY_PARAMETERS if s.read_only} == {
         "scenario", "urdf", "robot_description", "time_grid_hz", "control_rate_hz"}
 
@@ -214,6 +215,20 @@ def _assert_refused(env, node: str, name: str, value: str, reason: str) -> None:
      "fxtsmc_trajectory: parameter refused: window_s: must be a finite number > 0 s, got -1.0"),
     ("fxtsmc_controller", "controller", "law:=pid",
      "fxtsmc_controller: parameter refused: law: must be one of "),
+    ("fxtsmc_sim", "plant", "encoder_counts_per_rev:=-1",
+     "fxtsmc_plant: parameter refused: encoder_counts_per_rev: must be an integer >= 0, got -1"),
+    ("fxtsmc_sim", "plant", "encoder_counts_per_rev:=1.5",
+     "fxtsmc_plant: parameter refused: encoder_counts_per_rev: must be an integer, got 1.5"),
+    ("fxtsmc_sim", "plant", "coulomb_friction:=[1.0,2.0]",
+     "fxtsmc_plant: parameter refused: coulomb_friction: needs one value (every joint) or one per joint (3), got 2"),
+    ("fxtsmc_sim", "plant", "coulomb_friction:=[1.0,-2.0,3.0]",
+     "fxtsmc_plant: parameter refused: coulomb_friction: every entry must be >= 0, got [1.0, -2.0, 3.0]"),
+    ("fxtsmc_sim", "plant", "coulomb_friction:=[.nan]",
+     "fxtsmc_plant: parameter refused: coulomb_friction: every entry must be >= 0, got [nan]"),
+    ("fxtsmc_controller", "controller", "velocity_source:=tacho",
+     "fxtsmc_controller: parameter refused: velocity_source: must be one of measured, filtered_difference, got 'tacho'"),
+    ("fxtsmc_controller", "controller", "velocity_filter_hz:=-5.0",
+     "fxtsmc_controller: parameter refused: velocity_filter_hz: must be a finite number > 0 Hz, got -5.0"),
 ])
 def test_a_bad_parameter_at_start_up_is_one_line_and_exit_2(ros_env, package, executable, parameter, line):
     run = _run_node(ros_env, package, executable, parameter, stderr=subprocess.PIPE)

@@ -87,10 +87,12 @@ class ControllerNode(Node):
         limit = torque_limit_from_parameter(values["torque_limit"], gains.n_joints)
         law = law_from_parameters((values["law"], Switching()), {n: values[n] for n in LAW_PARAMETERS},
                                   gains.n_joints)
-        velocity = velocity_from_parameters(values, law[1].period_s)
-        for result in (joints, limit, law, velocity):
+        for result in (joints, limit, law):
             if isinstance(result, str):
                 raise ParameterError(result)
+        velocity = velocity_from_parameters(values, law[1].period_s)  # its cutoff against the control period
+        if isinstance(velocity, str):
+            raise ParameterError(velocity)
         # q̇ estimated from the positions (None: the joint state's velocity)
         self._velocity_estimate = (FilteredDifference(velocity[1], gains.n_joints)
                                    if velocity[0] == "filtered_difference" else None)

@@ -23,6 +23,10 @@ implicit; fxtsmc_controller.sampled_law) at control rates from 250 Hz to 10 kHz 
 `fxtsmc compare --scenario NAME --delay-study [--jitter FILE [--seed S]] [--plots DIR] [--json]`
 instead runs every law with its command taking effect 0..2 control periods late, and with
 --jitter with the delays of a free-running bring-up's --json replayed (fxtsmc_tools.delay_study).
+
+`fxtsmc compare --scenario NAME --sensing [--json]` instead runs every switching variant under
+realistic sensing: an encoder, velocity from filtered differences, Coulomb friction
+(fxtsmc_tools.sensing_study, docs/sensing.md).
 """
 
 from __future__ import annotations
@@ -275,6 +279,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--delay-study", action="store_true",
                         help="instead: every law with its command delayed 0..2 control periods "
                              "(fxtsmc_tools.delay_study)")
+    parser.add_argument("--sensing", action="store_true",
+                        help="instead: every switching variant with an encoder of 2^20 counts, q̇ from filtered "
+                             "differences and Coulomb friction (fxtsmc_tools.sensing_study)")
     parser.add_argument("--jitter", metavar="FILE",
                         help="with --delay-study: one more run per law replaying the command delays that "
                              "FILE (the output of fxtsmc bringup --mode free --json, at these rates) counted, "
@@ -325,6 +332,16 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--jitter goes with --delay-study")
     if args.seed is not None and args.jitter is None:
         parser.error("--seed goes with --jitter")
+    if args.sensing:
+        if args.rate_curve or args.delay_study or args.plots:
+            parser.error("--sensing goes alone (no --rate-curve, --delay-study or --plots)")
+        from fxtsmc_tools.sensing_study import sensing_study, sensing_table
+
+        result = sensing_study(scenario, args.control_rate, args.physics_rate)
+        title = (f"fxtsmc compare --sensing: {scenario.name}, the paper's law (8) with each sampling of its switching "
+                 f"term, control {args.control_rate:g} Hz, physics {args.physics_rate:g} Hz, {scenario.duration_s:g} s")
+        print(json.dumps(result) if args.json else sensing_table(result, title=title))
+        return 0
     if args.rate_curve:
         for rate in RATE_CURVE_HZ:
             problem = run_problem(scenario.robot.n_joints, scenario.duration_s, rate, args.physics_rate)
