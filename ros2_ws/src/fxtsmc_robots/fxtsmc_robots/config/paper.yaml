@@ -23,3 +23,7 @@ fxtsmc_controller:
     # m̂_3 are 0.32 × min_q H_ii(q), so that λ_max(H(q)⁻¹ diag(m̂)) ≤ 1.45 < 2 over the joint
     # space (tests/test_sampled_law.py samples it; with the whole min H_ii it reaches 4.6).
     inertia_bound: [0.0865, 0.4, 0.16]
+    # The q̇ the law uses (fxtsmc_controller/velocity_estimate.py): the joint state's; with an
+    # encoder and no velocity sensor, filtered_difference at velocity_filter_hz (docs/sensing.md).
+    velocity_source: measured
+    velocity_filter_hz: 250.0
