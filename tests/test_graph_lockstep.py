@@ -137,11 +137,11 @@ def past_the_warning_throttle(executor) -> None:
     spin_until(executor, lambda: False, WARN_PERIOD_S)
 
 
-@pytest.mark.parametrize("physics_rate_hz, window_s, clock_rate_hz", [
-    (RATE_HZ, 0.1, 100.0), (10 * RATE_HZ, 1.0 / RATE_HZ, RATE_HZ)],
-    ids=["physics-1kHz-windows-of-100", "physics-10kHz-one-point-windows-a-tick-per-state"])
-def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path, physics_rate_hz, window_s,
-                                                       clock_rate_hz):
+def lockstep_run(probe, ros_env, log_dir, *, physics_rate_hz: float, window_s: float, clock_rate_hz: float,
+                 duration_s: float = DURATION_S, controller_args=(), plant_args=()):
+    """The three nodes as processes, lockstep at RATE_HZ from t = 0 to duration_s after a warm-up
+    and a ~/reset of the plant (module docstring): ({stamp ns: JointState}, {stamp ns: diagnostics},
+    wall s), the warm-up's left out. controller_args, plant_args: more --ros-args for those nodes."""
     node, executor = probe
     states, diagnostics = {}, {}
     diagnostics_sub = node.create_subscription(
@@ -155,18 +155,18 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path,
     processes = []
     try:
         wall_start = time.monotonic()
-        processes.append(start("fxtsmc_controller.controller_node", ros_env, tmp_path,
-                               "--params-file", str(PAPER_YAML)))
+        processes.append(start("fxtsmc_controller.controller_node", ros_env, log_dir,
+                               "--params-file", str(PAPER_YAML), *controller_args))
         # time_grid_hz = physics rate: the reference is sampled at step·(1/f), as in-process.
-        processes.append(start("fxtsmc_sim.trajectory_node", ros_env, tmp_path,
+        processes.append(start("fxtsmc_sim.trajectory_node", ros_env, log_dir,
                                "-p", f"time_grid_hz:={physics_rate_hz}", "-p", f"window_s:={window_s}"))
         # min_subscribers 2: state 0 goes out once the plant's writer has matched the
         # controller's reader and this probe's, so the probe misses no state from t = 0.
-        processes.append(start("fxtsmc_sim.plant_node", ros_env, tmp_path,
+        processes.append(start("fxtsmc_sim.plant_node", ros_env, log_dir,
                                "-p", "scenario:=paper68", "-p", f"physics_rate_hz:={physics_rate_hz}",
-                               "-p", f"control_rate_hz:={rate}", "-p", f"duration_s:={DURATION_S}",
+                               "-p", f"control_rate_hz:={rate}", "-p", f"duration_s:={duration_s}",
                                "-p", f"clock_rate_hz:={clock_rate_hz}", "-p", "autostart:=false",
-                               "-p", "min_subscribers:=2"))
+                               "-p", "min_subscribers:=2", *plant_args))
         # The probe's warm-up writers matched at the controller (/joint_states: the probe's own
         # subscription counts too) ...
         assert spin_until(executor, lambda: state_pub.get_subscription_count() >= 2
@@ -182,35 +182,51 @@ def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path,
         warm_up(executor, publish, lambda: [{ns for ns in diagnostics if ns >= WARM_UP_NS}])
         # The warm-up went past t = 0: the run starts under a new epoch, which the controller
         # acknowledges before state 0 once its reader has matched the plant's (it heard epoch 0).
-        wait_for_log(executor, tmp_path / "controller_node.log", EPOCH_HEARD + "0")
+        wait_for_log(executor, log_dir / "controller_node.log", EPOCH_HEARD + "0")
         reset = call(executor, node.create_client(Trigger, "/fxtsmc_plant/reset"), Trigger.Request())
         assert reset.success and reset.message.endswith("(epoch 1)"), reset.message
         call(executor, node.create_client(Trigger, "/fxtsmc_plant/start"), Trigger.Request())
-        final_ns = fx.time_to_ns(DURATION_S)
+        final_ns = fx.time_to_ns(duration_s)
         assert spin_until(executor, lambda: final_ns in states and final_ns in diagnostics, TIMEOUT_S), (
-            f"the run did not reach {DURATION_S} s; got {len(states)} states, {len(diagnostics)} diagnostics")
+            f"the run did not reach {duration_s} s; got {len(states)} states, {len(diagnostics)} diagnostics")
         wall_s = time.monotonic() - wall_start
     finally:
         stop(processes)
     for heard in (states, diagnostics):  # the warm-up's
         for ns in [ns for ns in heard if ns >= WARM_UP_NS]:
             del heard[ns]
-    tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=RATE_HZ,
-                           physics_rate_hz=physics_rate_hz, duration_s=DURATION_S)
-    stamps = [fx.time_to_ns(k / RATE_HZ) for k in range(tape.t.size + 1)]
-    assert sorted(states) == stamps  # every state once (a republished one keeps its stamp)
+    return states, diagnostics, wall_s
+
+
+def recorded_arrays(states: dict, diagnostics: dict, m: int):
+    """(q, q̇, τ applied over each step, diagnostics blocks) of a lockstep run of m steps at
+    RATE_HZ, after checking that every state from t = 0 and its diagnostics came once (a
+    republished state keeps its stamp)."""
+    stamps = [fx.time_to_ns(k / RATE_HZ) for k in range(m + 1)]
+    assert sorted(states) == stamps and sorted(diagnostics) == stamps
     graph = [fx.joint_state_from_msg(states[ns], JOINTS) for ns in stamps]
     q = np.array([sample.q for sample in graph[:-1]])
     q_dot = np.array([sample.q_dot for sample in graph[:-1]])
     effort = np.array([sample.effort for sample in graph[1:]])  # τ applied over step k
+    return q, q_dot, effort, [fx.decode_blocks(diagnostics[ns]) for ns in stamps[:-1]]
+
+
+@pytest.mark.parametrize("physics_rate_hz, window_s, clock_rate_hz", [
+    (RATE_HZ, 0.1, 100.0), (10 * RATE_HZ, 1.0 / RATE_HZ, RATE_HZ)],
+    ids=["physics-1kHz-windows-of-100", "physics-10kHz-one-point-windows-a-tick-per-state"])
+def test_lockstep_graph_reproduces_the_in_process_loop(probe, ros_env, tmp_path, physics_rate_hz, window_s,
+                                                       clock_rate_hz):
+    states, diagnostics, wall_s = lockstep_run(probe, ros_env, tmp_path, physics_rate_hz=physics_rate_hz,
+                                               window_s=window_s, clock_rate_hz=clock_rate_hz)
+    tape = run_closed_loop(scenario=get_scenario("paper68"), control_rate_hz=RATE_HZ,
+                           physics_rate_hz=physics_rate_hz, duration_s=DURATION_S)
+    q, q_dot, effort, blocks = recorded_arrays(states, diagnostics, tape.t.size)
     print(f"\nlockstep {DURATION_S} s at {RATE_HZ:g} Hz (physics {physics_rate_hz:g} Hz) in {wall_s:.2f} s wall (start-up included); max |Δq| = "
           f"{np.max(np.abs(q - tape.q)):.3g} rad, max |Δq̇| = {np.max(np.abs(q_dot - tape.q_dot)):.3g} rad/s")
     # The same float operations in the same order: bit for bit.
     assert np.array_equal(q, tape.q) and np.array_equal(q_dot, tape.q_dot)
     assert np.array_equal(effort, tape.tau)
     # The controller's diagnostics: one per state answered, the law's own terms.
-    assert sorted(diagnostics) == stamps
-    blocks = [fx.decode_blocks(diagnostics[ns]) for ns in stamps[:-1]]
     assert np.array_equal(np.array([b["s"] for b in blocks]), tape.s)
     assert np.array_equal(np.array([b["k"][0] for b in blocks]), tape.k)
     assert all(b["theorem_ok"][0] == 1.0 and b["bad_joint_states"][0] == 0.0 for b in blocks)
