@@ -219,3 +219,35 @@ def test_bad_sensing_options_are_one_line_and_exit_2(arguments, message):
     assert run.returncode == 2
     last = run.stderr.strip().splitlines()[-1]
     assert last.startswith("fxtsmc simulate: error: ") and message in last, run.stderr
+
+
+def test_bringup_gives_the_nodes_the_sensing_parameters_only_when_asked():
+    """fxtsmc bringup's plan: the plant's encoder and friction, the controller's velocity source;
+    without them the nodes get what they always got (the launch files' check stays as it was)."""
+    from fxtsmc_tools.bringup import BringupPlan, node_parameters
+
+    plain = dict(scenario="paper68", mode="lockstep", duration_s=10.0, control_rate_hz=1000.0,
+                 physics_rate_hz=10000.0, bag_dir=None)
+    parameters = node_parameters(BringupPlan(**plain, encoder_counts_per_rev=COUNTS, coulomb_friction=(10.0, 8.0, 5.0),
+                                             velocity_filter_hz=250.0))
+    assert {k: parameters["fxtsmc_plant"][k] for k in ("encoder_counts_per_rev", "coulomb_friction")} == {
+        "encoder_counts_per_rev": COUNTS, "coulomb_friction": [10.0, 8.0, 5.0]}
+    assert {k: parameters["fxtsmc_controller"][k] for k in ("velocity_source", "velocity_filter_hz")} == {
+        "velocity_source": "filtered_difference", "velocity_filter_hz": 250.0}
+    without = node_parameters(BringupPlan(**plain))
+    assert not {"encoder_counts_per_rev", "coulomb_friction"} & set(without["fxtsmc_plant"])
+    assert not {"velocity_source", "velocity_filter_hz"} & set(without["fxtsmc_controller"])
+
+
+def test_simulate_with_sensing_reports_it_and_defaults_the_cutoff():
+    """--velocity-estimate filtered_difference alone takes the controller's default cutoff, and
+    --json says what sensing ran (paper68 in process, 10 s: the shortest run simulate takes)."""
+    run = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", "paper68", "--json",
+                          "--encoder-counts", str(COUNTS), "--coulomb-friction", "2.5",
+                          "--velocity-estimate", "filtered_difference", "--switching", "implicit"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    result = json.loads(run.stdout)
+    assert (result["encoder_counts_per_rev"], result["coulomb_friction"], result["velocity_filter_hz"]) == (
+        COUNTS, [2.5, 2.5, 2.5], 250.0)
+    assert max(result["rmse_position_rad"]) < 1e-3  # it tracks (docs/sensing.md: 4.7e-4 on joint 2)
