@@ -226,7 +226,8 @@ def _assert_refused(env, node: str, name: str, value: str, reason: str) -> None:
     ("fxtsmc_sim", "plant", "coulomb_friction:=[.nan]",
      "fxtsmc_plant: parameter refused: coulomb_friction: every entry must be >= 0, got [nan]"),
     ("fxtsmc_controller", "controller", "velocity_source:=tacho",
-     "fxtsmc_controller: parameter refused: velocity_source: must be one of measured, filtered_difference, got 'tacho'"),
+     "fxtsmc_controller: parameter refused: velocity_source: must be one of measured, filtered_difference, "
+     "got 'tacho'"),
     ("fxtsmc_controller", "controller", "velocity_filter_hz:=-5.0",
      "fxtsmc_controller: parameter refused: velocity_filter_hz: must be a finite number > 0 Hz, got -5.0"),
 ])

@@ -33,7 +33,8 @@ def test_lockstep_graph_with_encoder_friction_and_filtered_differences_is_the_in
                            duration_s=DURATION_S, encoder_counts_per_rev=COUNTS, coulomb_friction=FRICTION_NM,
                            velocity_filter_hz=FILTER_HZ)
     q, q_dot, effort, blocks = recorded_arrays(states, diagnostics, tape.t.size)
-    print(f"\nsensing lockstep {DURATION_S} s in {wall_s:.2f} s wall; max |Δq| = {np.max(np.abs(q - tape.q_sensed)):.3g}")
+    print(f"\nsensing lockstep {DURATION_S} s in {wall_s:.2f} s wall; "
+          f"max |Δq| = {np.max(np.abs(q - tape.q_sensed)):.3g}")
     delta = 2 * np.pi / COUNTS
     assert np.allclose(q / delta, np.round(q / delta), rtol=0, atol=1e-6)  # the encoder's counts were published
     assert not np.array_equal(tape.q_sensed, tape.q)  # and they are not the true q

@@ -123,7 +123,8 @@ class PyBulletPlant:
         encoder_counts_per_rev: int = 0,
         coulomb_friction=None,
     ) -> None:
-        self.encoder_resolution = encoder_resolution(encoder_counts_per_rev)
+        self.encoder_resolution = encoder_resolution(encoder_counts_per_rev)  # both refused before PyBullet starts
+        self.coulomb_friction = coulomb_friction_per_joint(coulomb_friction, len(joint_names))
         if not (np.isfinite(physics_rate_hz) and physics_rate_hz > 0):
             raise ValueError(f"physics_rate_hz must be a positive number, got {physics_rate_hz!r}")
         self._client = pybullet.connect(pybullet.DIRECT)
@@ -155,7 +156,6 @@ class PyBulletPlant:
         self._held = [by_name[name] for name in held_joints]
         self._held_positions = [pybullet.getJointState(self._body, j, physicsClientId=cid)[0] for j in self._held]
         n = len(self._joints)
-        self.coulomb_friction = coulomb_friction_per_joint(coulomb_friction, n)
         for link in range(-1, pybullet.getNumJoints(self._body, physicsClientId=cid)):
             pybullet.changeDynamics(
                 self._body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
