@@ -47,6 +47,25 @@ def test_lockstep_graph_with_encoder_friction_and_filtered_differences_is_the_in
     assert all(b["bad_joint_states"][0] == 0.0 for b in blocks)
 
 
+def test_a_control_period_that_would_put_the_filter_above_nyquist_is_refused_at_run_time(ros_env):
+    """With filtered_difference at 250 Hz, control_period_s 2 ms (Nyquist 250 Hz) is refused with
+    the reason, 1.5 ms (333 Hz) accepted; the cutoff itself is read-only."""
+    from test_node_parameters import _assert_refused, _param, _run_node, _stop
+
+    run = _run_node(ros_env, "fxtsmc_controller", "controller", "velocity_source:=filtered_difference",
+                    "velocity_filter_hz:=250.0")
+    try:
+        _assert_refused(ros_env, "/fxtsmc_controller", "control_period_s", "0.002",
+                        "control_period_s: 0.002 s puts the Nyquist frequency at or below velocity_filter_hz "
+                        "(250 Hz, read-only)")
+        accepted = _param(ros_env, "set", "/fxtsmc_controller", "control_period_s", "0.0015")
+        assert accepted.returncode == 0 and "Set parameter successful" in accepted.stdout, accepted
+        _assert_refused(ros_env, "/fxtsmc_controller", "velocity_filter_hz", "100.0",
+                        "Trying to set a read-only parameter: velocity_filter_hz")
+    finally:
+        _stop(run)
+
+
 def test_a_velocity_filter_at_or_above_nyquist_ends_the_controller_in_one_line(ros_env):
     """The cross-field rule at start-up: filtered_difference at 600 Hz with the default 1 ms period."""
     import signal
