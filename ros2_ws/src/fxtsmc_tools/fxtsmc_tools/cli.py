@@ -399,6 +399,7 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             print(f"fxtsmc bringup: {error}", file=sys.stderr)
             return 1
     code, result = run_bringup(plan, started_at=process_started_at())  # start-up counts the interpreter's
+    result.update(sensing)  # what the plant and controller were told, as simulate's --json says it
     if code == 0 and bag_dir is not None and args.plots is not None:
         from fxtsmc_tools.report import ReportError, analyse_bag
 
