@@ -27,3 +27,7 @@ fxtsmc_controller:
     # damped (s, x) pair of the slowest mode (fxtsmc_controller/integral_analysis.py, docs/integral.md;
     # tests/test_integral_analysis.py recomputes it from 2000 samples, seed 0).
     integral_gain: [0.005006, 0.04423, 0.07921]
+    # The q̇ the law uses (fxtsmc_controller/velocity_estimate.py): the joint state's; with an
+    # encoder and no velocity sensor, filtered_difference at velocity_filter_hz (docs/sensing.md).
+    velocity_source: measured
+    velocity_filter_hz: 250.0
