@@ -1,5 +1,5 @@
-# docs/montecarlo_integral: the paper's gains and arm3's m̂ and α (config/paper.yaml), with
-# switching implicit_integral: the one line that differs from config/paper.yaml.
+# docs/montecarlo_integral: config/paper.yaml (the paper's gains, arm3's m̂ and α) with switching
+# implicit_integral, the one line that differs.
 # The paper's simulation gains (Arteaga, Moulay & Defoort 2024, section 4), for
 #   ros2 run fxtsmc_controller controller --ros-args --params-file config/paper.yaml
 # Λ = 100 I, K_e = 150 I, λ_e = 3, λ_s = 2, K_s = diag(200, 100, 35), K_v = diag(150, 30, 10),
@@ -29,3 +29,7 @@ fxtsmc_controller:
     # damped (s, x) pair of the slowest mode (fxtsmc_controller/integral_analysis.py, docs/integral.md;
     # tests/test_integral_analysis.py recomputes it from 2000 samples, seed 0).
     integral_gain: [0.005006, 0.04423, 0.07921]
+    # The q̇ the law uses (fxtsmc_controller/velocity_estimate.py): the joint state's; with an
+    # encoder and no velocity sensor, filtered_difference at velocity_filter_hz (docs/sensing.md).
+    velocity_source: measured
+    velocity_filter_hz: 250.0
