@@ -65,7 +65,8 @@ def test_the_integral_is_advanced_once_per_state_reset_and_carried_bumpless():
 
 @pytest.mark.parametrize("scenario, settling", [("paper68", 0.364), ("paper69", 0.986)])
 def test_it_removes_the_implicit_offset_at_1_khz_as_the_readme_prints(scenario, settling):
-    """Smooth figures (no switching near s = 0): golden 1 %; the issue's targets held as well."""
+    """Smooth figures (no switching near s = 0): golden 1 %; the issue's targets held as well.
+    Settling at 15 ms: 1e-15 rad added to q(0) moved paper68's from 0.364 to 0.373 s."""
     from fxtsmc_sim.metrics import tape_metrics
     from fxtsmc_sim.scenarios import get_scenario
     from fxtsmc_tools.compare import chattering_index, run_law
@@ -75,4 +76,4 @@ def test_it_removes_the_implicit_offset_at_1_khz_as_the_readme_prints(scenario, 
     assert metrics.rmse_position_rad == pytest.approx([5.45e-5, 2.59e-6, 1.60e-6], rel=0.01)
     assert max(metrics.rmse_position_rad[1:]) <= 1e-5 < metrics.rmse_position_rad[0]  # joint 1: docs/integral.md
     assert max(chattering_index(tape.t, tape.tau)) <= 100.0
-    assert metrics.settling_time_s == pytest.approx(settling, abs=4e-3) and metrics.settling_time_s <= 2.0
+    assert metrics.settling_time_s == pytest.approx(settling, abs=15e-3) and metrics.settling_time_s <= 2.0

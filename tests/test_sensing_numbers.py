@@ -21,6 +21,10 @@ How the tolerances were chosen, as tests/test_readme_numbers.py chooses them (me
   3 ms, every other row by 0); the explicit row at 100 Hz, which stays within 1e-3 rad only from
   8.9 s, is held as settling later than 2 s.
 - the q̇ error column moved by at most 0.5 %, held at 5 %.
+- implicit_integral (its rows added with the variant; the same rerun): ideal and friction moved by
+  at most 1.1e-7 relative (RMSE, chattering), held to the printed digits; the rows with the encoder
+  by up to 2.7 % (RMSE) and 1.0 % (chattering), held at INTEGRAL_QUANTISED_RTOL = 10 % and 5 %; its
+  settling times moved by up to 9 ms (the ideal row: 0.364 → 0.373 s), held at 15 ms.
 """
 
 import math
@@ -40,6 +44,9 @@ EXPLICIT_FD100_RTOL = 0.30
 QUANTISED_CHATTERING_RTOL = 0.05
 VELOCITY_ERROR_RTOL = 0.05
 SETTLING_ABS_S = 4e-3
+INTEGRAL = "implicit_integral"
+INTEGRAL_QUANTISED_RTOL = 0.10
+INTEGRAL_SETTLING_ABS_S = 15e-3
 
 
 def doc_rows(heading: str) -> dict:
@@ -65,15 +72,19 @@ def check_row(key, printed, measured) -> None:
     variant, sensing = key
     what = f"{variant} {sensing}"
     rmse, chattering = measured["rmse_position_rad"], max(measured["chattering_index_nm_per_s"])
-    quantised = variant == "implicit" or key == ("boundary_layer", "encoder")
-    if key in SMOOTH or quantised:
+    smooth = key in SMOOTH or key in ((INTEGRAL, "ideal"), (INTEGRAL, "friction"))
+    quantised = variant in ("implicit", INTEGRAL) or key == ("boundary_layer", "encoder")
+    if variant == INTEGRAL and not smooth:
+        for value, figure in zip(rmse, printed[:3]):
+            assert value == pytest.approx(float(figure), rel=INTEGRAL_QUANTISED_RTOL), what
+    elif smooth or quantised:
         for value, figure in zip(rmse, printed[:3]):
             assert_printed(value, figure, what)
     else:
         rtol = EXPLICIT_FD100_RTOL if key == ("explicit", "encoder+fd100") else CHATTERING_RTOL
         for value, figure in zip(rmse, printed[:3]):
             assert value == pytest.approx(float(figure), rel=rtol), what
-    if key in SMOOTH:
+    if smooth:
         assert_printed(chattering, printed[4], what)
     else:
         rtol = QUANTISED_CHATTERING_RTOL if quantised else (
@@ -83,7 +94,8 @@ def check_row(key, printed, measured) -> None:
     if key == ("explicit", "encoder+fd100"):
         assert settle is None or settle > 2.0, what
     else:
-        assert abs(settle - float(printed[3])) <= SETTLING_ABS_S, what
+        limit = INTEGRAL_SETTLING_ABS_S if variant == INTEGRAL else SETTLING_ABS_S
+        assert abs(settle - float(printed[3])) <= limit, what
     velocity_error = max(measured["velocity_estimate_rms_error_rad_s"])
     if printed[5] == "—":
         assert velocity_error == 0.0, what  # the true q̇
@@ -93,7 +105,7 @@ def check_row(key, printed, measured) -> None:
 
 def test_every_row_of_the_paper68_table(paper68):
     rows, result = paper68
-    assert len(rows) == 18  # three variants, six conditions
+    assert len(rows) == 24  # four variants, six conditions
     for key, printed in rows.items():
         check_row(key, printed, result["variants"][key[0]][key[1]])
 
