@@ -122,12 +122,13 @@ def rate_curve(scenario, physics_rate_hz: float, rates=RATE_CURVE_HZ, plots: Pat
 
 def rate_curve_table(result: dict, *, title: str) -> str:
     lines = [title, "", "position RMSE [rad] on [2, 10] s, per joint; chattering index [N·m/s], max over joints"]
-    lines.append(f"  {'variant':<15s}{'rate [Hz]':>10s}" + "".join(f"{f'e{i + 1}':>11s}" for i in range(3))
+    width = max(len("variant"), *(len(variant) for variant in result["variants"])) + 1
+    lines.append(f"  {'variant':<{width}s}{'rate [Hz]':>10s}" + "".join(f"{f'e{i + 1}':>11s}" for i in range(3))
                  + f"{'TV/s':>11s}{'settles [s]':>13s}")
     for variant, rows in result["variants"].items():
         for row in rows:
             settle = row["settling_time_s"]
-            lines.append(f"  {variant:<15s}{row['control_rate_hz']:>10.0f}"
+            lines.append(f"  {variant:<{width}s}{row['control_rate_hz']:>10.0f}"
                          + "".join(f"{v:>11.2e}" for v in row["rmse_position_rad"])
                          + f"{max(row['chattering_index_nm_per_s']):>11.2e}"
                          + f"{'never' if settle is None else f'{settle:.3f}':>13s}")

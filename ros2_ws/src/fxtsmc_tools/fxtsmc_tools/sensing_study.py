@@ -80,14 +80,15 @@ def sensing_table(result: dict, *, title: str) -> str:
     """One line per variant and condition: RMSE per joint, settling, chattering index, estimate error."""
     n = len(next(iter(next(iter(result["variants"].values())).values()))["rmse_position_rad"])
     width = max(len(name) for name in result["conditions"]) + 2
+    variant_width = max(len("variant"), *(len(variant) for variant in result["variants"])) + 2
     lines = [title, "", f"position RMSE of the true error [rad] on [2, 10] s per joint; settling [s]; chattering "
              f"index [N·m/s], max over joints; RMS error of the q̇ given to the law [rad/s], max over joints"]
-    lines.append(f"  {'variant':<16s}{'sensing':<{width}s}" + "".join(f"{f'e{i + 1}':>10s}" for i in range(n))
+    lines.append(f"  {'variant':<{variant_width}s}{'sensing':<{width}s}" + "".join(f"{f'e{i + 1}':>10s}" for i in range(n))
                  + f"{'settles':>9s}{'TV/s':>10s}{'q̇ err':>10s}")
     for variant, rows in result["variants"].items():
         for name, row in rows.items():
             settle = row["settling_time_s"]
-            lines.append(f"  {variant:<16s}{name:<{width}s}" + "".join(f"{v:>10.2e}" for v in row["rmse_position_rad"])
+            lines.append(f"  {variant:<{variant_width}s}{name:<{width}s}" + "".join(f"{v:>10.2e}" for v in row["rmse_position_rad"])
                          + f"{'never' if settle is None else f'{settle:.3f}':>9s}"
                          + f"{max(row['chattering_index_nm_per_s']):>10.2e}"
                          + f"{max(row['velocity_estimate_rms_error_rad_s']):>10.2e}")
