@@ -3,7 +3,7 @@
 A digital controller evaluates (8) every h seconds and holds the torque. The smooth part
 τ_c = −‖s‖²K_v s is held as is. The switching part −(k(t) I + K_s) τ_s(s), τ_s of (9), is
 G_i sign(s_i) with G_i = (k + K_s,i)|s_i|^{λ_s,i tanh s_i²} (→ k + K_s,i as s_i → 0), and the
-sign can be sampled three ways (`SWITCHING_VARIANTS`):
+sign can be sampled three ways, and the third with integral action added (`SWITCHING_VARIANTS`):
 
 explicit        sign(s_k) as printed (law.control_torque). The torque jumps between ±G and s
                 chatters in a band of width O(h G / m), m the joint's inertia.

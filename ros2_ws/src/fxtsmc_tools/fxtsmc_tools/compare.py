@@ -16,7 +16,7 @@ With --plots DIR, overlay figures in the manner of the paper's Figures 2, 3 and 
 
 `fxtsmc compare --scenario NAME --rate-curve [--plots DIR] [--json]` instead runs the paper's
 law with each sampled-data variant of its switching term (explicit, boundary_layer,
-implicit; fxtsmc_controller.sampled_law) at control rates from 250 Hz to 10 kHz (physics at
+implicit, implicit_integral; fxtsmc_controller.sampled_law.SWITCHING_VARIANTS) at control rates from 250 Hz to 10 kHz (physics at
 --physics-rate) and tabulates the position RMSE and chattering index against the rate; with
 --plots, rate_curve.png.
 
