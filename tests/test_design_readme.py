@@ -47,17 +47,17 @@ def test_the_panda_design_meets_issue_18s_targets_as_the_readme_prints(panda):
     design, check = panda
     assert design.switching == "implicit" and design.tolerance_rad == pytest.approx(4.6e-2, abs=5e-4)
     scenario, worst = check["scenario"], check["monte_carlo_worst"]
-    assert scenario["settling_time_s"] == pytest.approx(0.739, abs=5e-3)
+    assert scenario["settling_time_s"] == pytest.approx(0.738, abs=5e-3)
     assert scenario["saturated_fraction"] == pytest.approx(0.0054, abs=5e-4) and scenario["saturated_fraction"] <= 0.01
     assert scenario["rmse_position_rad"] == pytest.approx([2.1e-3, 1.31e-2, 3.87e-3, 1.82e-2, 3.95e-3, 2.25e-3,
                                                            9.95e-4], rel=0.02)
     assert scenario["peak_torque_nm"] == pytest.approx([28.1, 53.5, 22.5, 32.2, 12.0, 8.1, 5.82], rel=0.02)
     assert worst["settled"] == worst["runs"] == 8
-    assert worst["settling_time_s"] == pytest.approx(0.796, abs=5e-3)
+    assert worst["settling_time_s"] == pytest.approx(0.795, abs=5e-3)
     assert worst["saturated_fraction"] == pytest.approx(0.0009, abs=5e-4) and worst["saturated_fraction"] <= 0.01
     assert max(worst["rmse_position_rad"]) == pytest.approx(1.82e-2, rel=0.02)
     assert all(np.isfinite(run["rmse_position_rad"]).all() for run in check["monte_carlo"])
-    for printed in ("settles at 0.739 s; saturated 0.54 %", "worst settling 0.796 s", "worst saturation 0.09 %",
+    for printed in ("settles at 0.738 s; saturated 0.54 %", "worst settling 0.795 s", "worst saturation 0.09 %",
                     "2.1e-3, 1.3e-2, 3.9e-3, 1.8e-2, 4.0e-3, 2.3e-3, 1.0e-3 rad", "tolerance of 4.6e-2 rad"):
         assert printed in README, printed
     assert "| scenario RMSE [2, 10] s, rad | 2.10e-3 | 1.31e-2 | 3.87e-3 | 1.82e-2 | 3.95e-3 | 2.25e-3 | 9.95e-4 |" \
@@ -66,12 +66,12 @@ def test_the_panda_design_meets_issue_18s_targets_as_the_readme_prints(panda):
 
 def test_the_iiwa7_design_as_the_readme_prints_it(iiwa7):
     design, check = iiwa7
-    assert design.switching == "implicit" and design.tolerance_rad == pytest.approx(2.3e-2, abs=5e-4)
+    assert design.switching == "implicit" and design.tolerance_rad == pytest.approx(2.4e-2, abs=5e-4)
     scenario, worst = check["scenario"], check["monte_carlo_worst"]
-    assert scenario["settling_time_s"] == pytest.approx(0.452, abs=5e-3)
+    assert scenario["settling_time_s"] == pytest.approx(0.449, abs=5e-3)
     assert scenario["saturated_fraction"] == 0.0 and worst["saturated_fraction"] == 0.0
     assert scenario["rmse_position_rad"] == pytest.approx([2.50e-3, 3.58e-3, 3.34e-3, 3.71e-3, 3.45e-4, 2.28e-4,
                                                            1.27e-3], rel=0.02)
-    assert worst["settled"] == worst["runs"] == 8 and worst["settling_time_s"] == pytest.approx(0.618, abs=5e-3)
-    assert "| designed (implicit) | 0.452 s (tolerance 2.3e-2 stated; MC worst 0.618 s) | 2.5e-3, 3.6e-3, 3.3e-3, " \
+    assert worst["settled"] == worst["runs"] == 8 and worst["settling_time_s"] == pytest.approx(0.614, abs=5e-3)
+    assert "| designed (implicit) | 0.449 s (tolerance 2.4e-2 stated; MC worst 0.614 s) | 2.5e-3, 3.6e-3, 3.3e-3, " \
            "3.7e-3, 3.5e-4, 2.3e-4, 1.3e-3 | 0.00 % |" in README

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from fxtsmc_controller.gain_design import (LOAD_MARGIN, PAPER_SURFACE_RATE, SURFACE_RATE_STEP_MAX, DesignInputs,
-                                           design_gains)
+                                           design_gains, two_digits_up)
 from fxtsmc_controller.gains import Gains, theorem_violations
 from fxtsmc_controller.parameters import (PARAMETERS, gains_from_parameters, joints_from_parameter,
                                           law_from_parameters, torque_limit_from_parameter)
@@ -72,7 +72,9 @@ def test_the_switching_variant_and_tolerance_follow_the_predicted_error():
     assert light.switching == "implicit"
     assert light.explicit_band_rad[1] > 5e-4
     assert light.predicted_error_rad.tolist() == light.implicit_offset_rad.tolist()
-    assert light.tolerance_rad == max(1e-3, 2 * light.implicit_offset_rad.max())
+    assert light.tolerance_rad >= 2 * light.implicit_offset_rad.max() > 1e-3  # rounded up to 2 digits
+    assert light.tolerance_rad == float(f"{light.tolerance_rad:.1e}")
+    assert two_digits_up(4.563e-2) == 4.6e-2 and two_digits_up(4.6e-2) == 4.6e-2 and two_digits_up(1.01e-3) == 1.1e-3
     heavy = design_gains(inputs(effective_inertia=np.array([50.0, 20.0]), inertia_peak=np.array([60.0, 25.0]),
                                 effort_limits=np.array([1000.0, 1000.0])))
     assert heavy.switching == "explicit" and np.all(heavy.explicit_band_rad <= 5e-4)

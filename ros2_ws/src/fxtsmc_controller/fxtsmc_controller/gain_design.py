@@ -26,7 +26,8 @@ the scenario's perturbation bound δ and initial errors, and the control period 
   switching explicit (the law as printed) if its predicted chattering band e_i ≈ K_s,i h / (w_i r) is
             within half the tolerance on every joint; otherwise implicit, whose predicted offset is
             e_i ≈ h (max_t |τ_d,i| + a_i) / (m̂_i r) on the scenario. The tolerance: the suite's
-            settling tolerance (inputs.settling_tolerance_rad), or twice the prediction.
+            settling tolerance (inputs.settling_tolerance_rad), or twice the prediction rounded up
+            to two digits (what it prints is what it checks, `--settling-tolerance` of the runs).
   integral_gain  α_i = m̂_i min_q (H⁻¹)_ii / 4 (fxtsmc_controller.integral_analysis): written so
             that the implicit_integral variant can be switched to (`switching`), not chosen here.
   torque_limit  the URDF's effort limits.
@@ -131,6 +132,12 @@ def surface_rate(inputs: DesignInputs) -> np.ndarray:
                               np.full(len(inputs.joints), SURFACE_RATE_STEP_MAX / inputs.control_period_s)])
 
 
+def two_digits_up(x: float) -> float:
+    """x > 0 rounded up to two significant digits (4.563e-2 -> 4.6e-2)."""
+    unit = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return float(f"{math.ceil(x / unit * (1 - 1e-12)) * unit:.1e}")
+
+
 def design_gains(inputs: DesignInputs, paper_surface: bool = False) -> GainDesign:
     """The gains of the rule (module docstring) for `inputs`; `paper_surface`: r_i = 297 /s on
     every joint instead (Λ = 100, K_e = 150, whatever the actuators; for comparison)."""
@@ -160,6 +167,6 @@ def design_gains(inputs: DesignInputs, paper_surface: bool = False) -> GainDesig
         inputs=inputs, gains=gains, torque_limit=u.copy(), inertia_bound=inertia_bound,
         integral_gain=integral_gain_from_floor(inertia_bound * np.asarray(inputs.inverse_inertia_floor, float)),
         switching="explicit" if explicit else "implicit",
-        tolerance_rad=max(inputs.settling_tolerance_rad, 2.0 * float(predicted.max())),
+        tolerance_rad=max(inputs.settling_tolerance_rad, two_digits_up(2.0 * float(predicted.max()))),
         predicted_error_rad=predicted, explicit_band_rad=explicit_band, implicit_offset_rad=implicit_offset,
         load_margin=k_s * mu / load, b=b, initial_surface=s0)

@@ -46,15 +46,17 @@ def settling_time(t: np.ndarray, e: np.ndarray, tolerance: float = SETTLING_TOLE
     return float(t[outside[-1] + 1])
 
 
-def tracking_metrics(t: np.ndarray, e: np.ndarray, e_dot: np.ndarray, tau: np.ndarray) -> TrackingMetrics:
-    """Metrics from sampled errors e (m, n) rad, ė (m, n) rad/s and torques τ (m, n) N·m."""
-    accumulator = MetricsAccumulator(np.shape(e)[1])
+def tracking_metrics(t: np.ndarray, e: np.ndarray, e_dot: np.ndarray, tau: np.ndarray,
+                     tolerance: float = SETTLING_TOLERANCE_RAD) -> TrackingMetrics:
+    """Metrics from sampled errors e (m, n) rad, ė (m, n) rad/s and torques τ (m, n) N·m; the
+    settling time with `tolerance` (rad)."""
+    accumulator = MetricsAccumulator(np.shape(e)[1], tolerance)
     accumulator.add(t, e, e_dot, tau)
     return accumulator.result()
 
 
-def tape_metrics(tape) -> TrackingMetrics:
-    return tracking_metrics(tape.t, tape.e, tape.e_dot, tape.tau)
+def tape_metrics(tape, tolerance: float = SETTLING_TOLERANCE_RAD) -> TrackingMetrics:
+    return tracking_metrics(tape.t, tape.e, tape.e_dot, tape.tau, tolerance)
 
 
 class MetricsAccumulator:

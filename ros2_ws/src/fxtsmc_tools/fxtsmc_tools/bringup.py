@@ -47,6 +47,7 @@ class BringupPlan:
     encoder_counts_per_rev: int = 0  # 0: exact positions
     coulomb_friction: tuple = (0.0,)  # N·m, one value (every joint) or one per joint; 0: none
     velocity_filter_hz: float | None = None  # the controller's filtered_difference cutoff; None: measured
+    settling_tolerance_rad: float | None = None  # the settling band, rad; None: the suite's (fxtsmc_sim.metrics)
 
     def scenario_spec(self):
         """The Scenario that runs (fxtsmc_sim.robot_source.scenario_of)."""
@@ -349,12 +350,13 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         from fxtsmc_msgs_py.dds_transport import init_rclpy
         from fxtsmc_msgs_py.loop_executor import watcher_executor
         from fxtsmc_sim.free_running import figures_from_status
-        from fxtsmc_sim.metrics import MetricsAccumulator
+        from fxtsmc_sim.metrics import SETTLING_TOLERANCE_RAD, MetricsAccumulator
         from fxtsmc_tools.domains import MAX_PARTICIPANTS, participants_in_domain
 
         robot = plan.scenario_spec().robot
         n_joints = robot.n_joints
-        accumulator = MetricsAccumulator(n_joints)
+        tolerance = SETTLING_TOLERANCE_RAD if plan.settling_tolerance_rad is None else plan.settling_tolerance_rad
+        accumulator = MetricsAccumulator(n_joints, tolerance)
         # the layout of the law it starts with; a law set at run time is followed (wire.BlocksDecoder)
         decode = wire.BlocksDecoder(wire.diagnostics_layout(n_joints, plan.law, plan.switching))
         others_here = participants_in_domain(int(os.environ.get("ROS_DOMAIN_ID", "0")), MAX_PARTICIPANTS)
@@ -504,7 +506,7 @@ def run_bringup(plan: BringupPlan, *, env: dict[str, str] | None = None,
         result["error"] = failure
         return exit_code, result
     try:
-        result.update(accumulator.result().as_dict())
+        result.update(accumulator.result().as_dict(), settling_tolerance_rad=accumulator.tolerance)
     except ValueError as error:  # a run shorter than the metric windows (benchmarks)
         result["metrics_error"] = str(error)
     return 0, result

@@ -263,7 +263,8 @@ def _simulate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         "law": args.law,
         "switching": args.switching,
         **sensing,
-        **tape_metrics(tape).as_dict(),
+        **tape_metrics(tape, args.settling_tolerance).as_dict(),
+        "settling_tolerance_rad": args.settling_tolerance,
         "wall_time_s": wall,
         "steps_per_s": round(duration * args.physics_rate) / wall,
     }
@@ -310,7 +311,8 @@ def _simulate_continuous(args, parser, scenario, duration) -> int:
         print(f"fxtsmc simulate --continuous: {error}", file=sys.stderr)
         return 1
     result = {"scenario": scenario.name, **robot_facts(args, scenario), "continuous": True,
-              "sample_rate_hz": args.control_rate, "duration_s": duration, **tape_metrics(tape).as_dict(),
+              "sample_rate_hz": args.control_rate, "duration_s": duration,
+              **tape_metrics(tape, args.settling_tolerance).as_dict(), "settling_tolerance_rad": args.settling_tolerance,
               **stats.as_dict()}
     if args.json:
         print(json.dumps(result))
@@ -391,7 +393,8 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                        params_file=None if args.params is None else Path(args.params),
                        encoder_counts_per_rev=sensing["encoder_counts_per_rev"],
                        coulomb_friction=tuple(sensing["coulomb_friction"]),
-                       velocity_filter_hz=sensing["velocity_filter_hz"])
+                       velocity_filter_hz=sensing["velocity_filter_hz"],
+                       settling_tolerance_rad=args.settling_tolerance)
     if args.domain is not None:
         try:
             _join_domain(args.domain)
@@ -404,7 +407,8 @@ def _bringup(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         from fxtsmc_tools.report import ReportError, analyse_bag
 
         try:
-            report = analyse_bag(str(bag_dir), Path(args.plots) if args.plots else bag_dir / "figures")
+            report = analyse_bag(str(bag_dir), Path(args.plots) if args.plots else bag_dir / "figures",
+                                 args.settling_tolerance)
         except ReportError as error:
             print(f"fxtsmc bringup: the report of {bag_dir} failed: {error}", file=sys.stderr)
             return 1
@@ -554,6 +558,15 @@ def add_rate_arguments(command: argparse.ArgumentParser, control_rate_hz: float 
                               f"a run takes at most {MAX_PHYSICS_STEPS:.3g} physics steps")
 
 
+def add_settling_tolerance_argument(command: argparse.ArgumentParser) -> None:
+    """--settling-tolerance RAD: the band the settling time is measured against."""
+    from fxtsmc_sim.metrics import SETTLING_TOLERANCE_RAD
+
+    command.add_argument("--settling-tolerance", type=positive_number, default=SETTLING_TOLERANCE_RAD, metavar="RAD",
+                         help=f"settling: every |e_i| below this from then on (default {SETTLING_TOLERANCE_RAD:g}; "
+                              "`fxtsmc design` states the one its gains are for)")
+
+
 def add_duration_argument(command: argparse.ArgumentParser, what: str = "simulated time") -> None:
     """--duration S, with the limits of run_problem in its help."""
     command.add_argument("--duration", type=run_duration, default=None, metavar="S",
@@ -580,6 +593,7 @@ def _add_run_arguments(command: argparse.ArgumentParser, scenarios) -> None:
     command.set_defaults(control_rate=None)  # resolved by _resolve_control_rate (--continuous has its own)
     add_duration_argument(command)
     command.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    add_settling_tolerance_argument(command)
     from fxtsmc_controller.laws import LAW_NAMES
     from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS
 

@@ -60,16 +60,19 @@ def recorded_scenario(path: str) -> str | None:
     return None
 
 
-def analyse_bag(path: str, plots: Path | None = None) -> dict:
-    """Metrics (and figures, if `plots`) of the run recorded in the bag at `path`."""
+def analyse_bag(path: str, plots: Path | None = None, settling_tolerance_rad: float | None = None) -> dict:
+    """Metrics (and figures, if `plots`) of the run recorded in the bag at `path`; the settling
+    time with `settling_tolerance_rad` (None: the suite's, fxtsmc_sim.metrics)."""
     from rclpy.serialization import deserialize_message
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import JointTrajectory
 
-    from fxtsmc_sim.metrics import MetricsAccumulator
+    from fxtsmc_sim.metrics import SETTLING_TOLERANCE_RAD, MetricsAccumulator
     from fxtsmc_tools.bag.storage import BagError, open_bag
+
+    tolerance = SETTLING_TOLERANCE_RAD if settling_tolerance_rad is None else settling_tolerance_rad
     from fxtsmc_tools.figures import PlotSeries, write_figures
 
     start = time.perf_counter()
@@ -99,7 +102,7 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
             if message.topic == fx.TOPIC_DIAGNOSTICS:
                 blocks = fx.decode_blocks(decode(message, Float64MultiArray))
                 if accumulator is None:
-                    accumulator = MetricsAccumulator(blocks["e"].size)
+                    accumulator = MetricsAccumulator(blocks["e"].size, tolerance)
                 names = fx.diagnostics_names(blocks)
                 if not laws or names != laws[-1][1]:
                     laws.append((float(blocks["t"][0]), names))
@@ -140,6 +143,7 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
         **laws[0][1],  # the law and switching at the first step, by name
         "law_changes": [{"t_s": t, **names} for t, names in laws[1:]],  # set at run time
         **metrics,
+        "settling_tolerance_rad": tolerance,
         # The run's own wall time and pace, read from the receive times of the diagnostics.
         "wall_time_s": span_s,
         "steps_per_s": (counts[fx.TOPIC_DIAGNOSTICS] - 1) / span_s if span_s > 0 else None,
@@ -156,7 +160,7 @@ def analyse_bag(path: str, plots: Path | None = None) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from fxtsmc_tools.cli import EXIT_USAGE, output_folder
+    from fxtsmc_tools.cli import EXIT_USAGE, add_settling_tolerance_argument, output_folder
 
     parser = argparse.ArgumentParser(prog="fxtsmc report", description=__doc__.strip().splitlines()[0])
     parser.add_argument("bag", help="bag folder (rosbag2 layout, MCAP) recorded from the graph")
@@ -165,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", metavar="NAME",
                         help=f"the scenario that ran, for a bag whose folder has no {PARAMETERS_FILE} "
                              "(fxtsmc bringup writes it); refused when it contradicts the bag's")
+    add_settling_tolerance_argument(parser)
     args = parser.parse_args(argv)
     try:
         recorded = recorded_scenario(args.bag)
@@ -177,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
             if recorded is not None and recorded != args.scenario:
                 raise ReportError(f"--scenario {args.scenario}: the bag says it ran {recorded} "
                                   f"({Path(args.bag) / PARAMETERS_FILE})")
-        result = analyse_bag(args.bag, args.plots)
+        result = analyse_bag(args.bag, args.plots, args.settling_tolerance)
     except ReportError as error:
         print(f"fxtsmc report: error: {error}", file=sys.stderr)
         return EXIT_USAGE

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from fxtsmc_sim.metrics import SETTLING_TOLERANCE_RAD
+
 # Section 4, Tables 1-2, column "Control (8)": scenario (68) in Simulink, step <= 1e-4 s.
 PAPER_TABLE_1_RAD = (8.9358e-8, 4.6283e-8, 9.2335e-8)
 PAPER_TABLE_2_RAD_S = (3.3078e-5, 4.9426e-5, 8.4852e-5)
 
 
 def metrics_table(metrics: dict, *, title: str, paper_columns: bool) -> str:
-    """Tables 1-2 (RMSE of e and ė over [2, 10] s), peak torques and settling time."""
+    """Tables 1-2 (RMSE of e and ė over [2, 10] s), peak torques and settling time (at the
+    metrics' `settling_tolerance_rad`, 1e-3 rad where they name none)."""
     n = len(metrics["rmse_position_rad"])
     lines = [title]
     tables = (
@@ -26,7 +29,8 @@ def metrics_table(metrics: dict, *, title: str, paper_columns: bool) -> str:
     lines.append("  t in [9.5, 9.6] s " + "".join(f"{v:10.2f}" for v in metrics["peak_torque_steady_nm"]))
     settle = metrics["settling_time_s"]
     settle_text = "never (still outside at the end)" if settle is None else f"{settle:.4f} s"
-    lines.append(f"settling time (every |e_i| < 1e-3 rad from then on): {settle_text}")
+    tolerance = metrics.get("settling_tolerance_rad", SETTLING_TOLERANCE_RAD)
+    lines.append(f"settling time (every |e_i| < {tolerance:g} rad from then on): {settle_text}")
     return "\n".join(lines)
 
 
