@@ -75,3 +75,24 @@ def test_the_iiwa7_design_as_the_readme_prints_it(iiwa7):
     assert worst["settled"] == worst["runs"] == 8 and worst["settling_time_s"] == pytest.approx(0.614, abs=5e-3)
     assert "| designed (implicit) | 0.449 s (tolerance 2.4e-2 stated; MC worst 0.614 s) | 2.5e-3, 3.6e-3, 3.3e-3, " \
            "3.7e-3, 3.5e-4, 2.3e-4, 1.3e-3 | 0.00 % |" in README
+
+
+def test_simulate_with_the_written_file_gives_the_designs_figures(panda, tmp_path):
+    """`fxtsmc design --out` then `fxtsmc simulate --urdf --params FILE --settling-tolerance` at the
+    stated tolerance: the same run as the design's check, float for float."""
+    import json
+    import subprocess
+    import sys
+
+    design, check = panda
+    out = tmp_path / "panda.yaml"
+    for argv in (["design", "--urdf", PANDA_URDF, "--no-check", "--out", str(out)],
+                 ["simulate", "--urdf", PANDA_URDF, "--params", str(out), "--settling-tolerance",
+                  f"{design.tolerance_rad:.1e}", "--json"]):
+        done = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", *argv], capture_output=True, text=True,
+                              timeout=300)
+        assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["settling_tolerance_rad"] == design.tolerance_rad == 4.6e-2
+    assert result["settling_time_s"] == check["scenario"]["settling_time_s"]
+    assert result["rmse_position_rad"] == check["scenario"]["rmse_position_rad"]
