@@ -54,7 +54,7 @@ def test_the_integral_is_advanced_once_per_state_reset_and_carried_bumpless():
     heavier = make_law("fxtsmc", gains=Gains(), torque_limit=LIMIT,
                        switching=Switching("implicit_integral", inertia_bound=(0.2, 0.8, 0.32)))
     heavier.take_integral_from(law)
-    torque = lambda lawful: -lawful.integral_weight() / 1e-3 * lawful.integral.x  # noqa: E731
+    torque = lambda lawful: -lawful.switching.integral_weight(3) * lawful.integral.x  # noqa: E731
     assert np.allclose(torque(heavier), torque(law), rtol=1e-15)  # the same integral torque
     law.reset()
     assert not law.integral.x.any() and np.array_equal(law(q, q_dot, ref).tau, first.tau)

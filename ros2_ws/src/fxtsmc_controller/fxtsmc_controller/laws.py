@@ -69,17 +69,12 @@ class IntegralLaw:
     def reset(self) -> None:
         self.integral.reset()
 
-    def integral_weight(self) -> np.ndarray:
-        """m̂ α per joint: the integral torque is −(weight/h) x."""
-        n = self.gains.n_joints
-        return self.switching.per_joint("inertia_bound", n) * self.switching.per_joint("integral_gain", n)
-
     def take_integral_from(self, old) -> None:
         """Start from `old`'s integral torque (an IntegralLaw of the same joints); from zero otherwise."""
         if isinstance(old, IntegralLaw) and old.integral.x.size == self.integral.x.size:
             self.integral.x = old.integral.x.copy()
-            self.integral.rescaled(old.integral_weight() / old.switching.period_s,
-                                   self.integral_weight() / self.switching.period_s)
+            n = self.gains.n_joints
+            self.integral.rescaled(old.switching.integral_weight(n), self.switching.integral_weight(n))
 
 
 def robot_for_joints(joints) -> RobotSpec | None:

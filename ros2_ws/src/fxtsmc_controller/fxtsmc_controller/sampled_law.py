@@ -94,6 +94,10 @@ class Switching:
             raise ValueError(f"{name}: has {values.size} entries, the law has {n_joints} joints")
         return np.broadcast_to(values, (n_joints,))
 
+    def integral_weight(self, n_joints: int) -> np.ndarray:
+        """m̂ α / h per joint: implicit_integral's integral torque is −(m̂ α / h) x."""
+        return self.per_joint("inertia_bound", n_joints) * self.per_joint("integral_gain", n_joints) / self.period_s
+
     def sampler(self, n_joints: int) -> SignSampler | None:
         """The switching sampler (s, τ_c, G) -> ζ of law.torque_from_surface for n joints (None
         for explicit: sign(s)); ValueError when inertia_bound has neither 1 nor n entries."""
@@ -168,8 +172,7 @@ def sampled_control_torque(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit, s
         return seen["zeta"]
 
     terms = control_torque(q, q_dot, q_d, q_dot_d, gains, torque_limit, sampler=implicit_seen, smooth_saturated=True)
-    n, h = gains.n_joints, switching.period_s
-    weight = switching.per_joint("inertia_bound", n) * switching.per_joint("integral_gain", n) / h  # m̂ α / h
+    weight = switching.integral_weight(gains.n_joints)  # m̂ α / h
     limit = np.asarray(torque_limit, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):  # astronomically large s: inf/NaN, handled below
         implicit = seen["tau_c"] - np.where((seen["zeta"] == 0.0) | (seen["magnitude"] == 0.0), 0.0,

@@ -175,13 +175,14 @@ def sample_joint_loads(robot, q_d, q_dot_d, q_ddot_d, n_samples: int = 2000, see
                        gravity: float = 9.81) -> JointLoadSamples:
     """Per-joint inertia and load of a RobotSpec: over `n_samples` workspace samples
     (`_workspace_samples`) the smallest effective inertia 1/(H⁻¹)_ii, the largest λ(H⁻¹ diag w),
-    the largest H_ii, the smallest (H⁻¹)_ii and the largest |g_i|; along the trajectory q_d, q̇_d, q̈_d (shape (m, n) each) the largest
-    |(H q̈_d + C q̇_d + D q̇_d + g)_i|, the torque that tracks it (D the row's damping)."""
+    the largest H_ii, the smallest (H⁻¹)_ii (`sample_mass_matrices`) and the largest |g_i|; along
+    the trajectory q_d, q̇_d, q̈_d (shape (m, n) each) the largest |(H q̈_d + C q̇_d + D q̇_d + g)_i|,
+    the torque that tracks it (D the row's damping)."""
     q, _ = _workspace_samples(robot, n_samples, seed)
+    mass = sample_mass_matrices(robot, n_samples, seed)  # at the same q
+    inverse_mass = np.linalg.inv(mass)
     zero, damping = [0.0] * robot.n_joints, np.asarray(robot.damping, dtype=float)
     with _controlled_block(robot, gravity) as model:
-        mass = np.array([model.mass_matrix(row) for row in q.tolist()])
-        inverse_mass = np.linalg.inv(mass)
         gravity_peak = np.max([np.abs(model.inverse_dynamics(row, zero, zero)) for row in q.tolist()], axis=0)
         along = [np.abs(model.inverse_dynamics(p, v, a) + damping * v)
                  for p, v, a in zip(np.asarray(q_d).tolist(), np.asarray(q_dot_d).tolist(),
