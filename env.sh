@@ -2,7 +2,8 @@
 # It activates the project's venv, sets what ROS 2 from wheels needs (the shared libraries of
 # the ROS wheels, so that their bootstrapper does not re-exec every Python process; the RMW;
 # DDS on the loopback only), and sources the colcon workspace ros2_ws/install
-# (AMENT_PREFIX_PATH, PYTHONPATH, PATH). Where no `ros2` command exists, ours is put at the end of PATH.
+# (AMENT_PREFIX_PATH, PYTHONPATH, PATH). Where no `ros2` command exists, ours is put at the end of PATH;
+# where no tf2_msgs is found, ours (ros2_ws/interfaces) at the end of the paths.
 _fxtsmc_root="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
 _fxtsmc_venv="${_fxtsmc_root}/.venv"
 _fxtsmc_install="${_fxtsmc_root}/ros2_ws/install"
@@ -24,10 +25,25 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # Fast DDS on the loopback only, with this checkout's profile (docs/reliability.md);
 # FXTSMC_DDS=system before sourcing leaves Fast DDS to the environment (a profile of your own).
 if [ "${FXTSMC_DDS:-loopback}" != system ]; then
-    export FASTRTPS_DEFAULT_PROFILES_FILE="${_fxtsmc_install}/fxtsmc_msgs_py/lib/python3.12/site-packages/fxtsmc_msgs_py/fxtsmc_loopback.xml"
+    export FASTRTPS_DEFAULT_PROFILES_FILE="${_fxtsmc_install}/fxtsmc_node/lib/python3.12/site-packages/fxtsmc_node/fxtsmc_loopback.xml"
 fi
 COLCON_CURRENT_PREFIX="${_fxtsmc_install}" . "${_fxtsmc_install}/local_setup.sh"
+# Interface packages no ROS install provides here (tf2_msgs, built by `make build` from
+# ros2_ws/interfaces): at the end of the paths, and only where AMENT_PREFIX_PATH has no other
+# tf2_msgs, so that a ROS install's own (sourced before or after this file) always wins.
+_fxtsmc_fallback="${_fxtsmc_install}/fallback/tf2_msgs"
+if [ -d "${_fxtsmc_fallback}" ] && \
+        ! sh "${_fxtsmc_root}/ros2_ws/interfaces/ament_prefix_of.sh" tf2_msgs >/dev/null; then
+    case ":${AMENT_PREFIX_PATH}:" in *":${_fxtsmc_fallback}:"*) ;; *)
+        export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH}:${_fxtsmc_fallback}"
+        export PYTHONPATH="${PYTHONPATH:+${PYTHONPATH}:}${_fxtsmc_fallback}/lib/python3.12/site-packages"
+        export LD_LIBRARY_PATH="${LD_LIBRARY_PATH}:${_fxtsmc_fallback}/lib" ;; esac
+fi
+# The same numbers on every x86-64 machine (docs/portable_numbers.md): numpy's baseline kernels and
+# libm's SSE2 variants, in force before any process starts. FXTSMC_ARITHMETIC=native before sourcing
+# leaves the machine's own (other digits on other CPUs).
+eval "$("${_fxtsmc_venv}/bin/python" -m fxtsmc_arithmetic.pinning --shell)"
 if ! command -v ros2 >/dev/null 2>&1; then
     export PATH="${PATH}:${_fxtsmc_install}/ros2cli-fallback"
 fi
-unset _fxtsmc_root _fxtsmc_venv _fxtsmc_install _fxtsmc_ld _d
+unset _fxtsmc_root _fxtsmc_venv _fxtsmc_install _fxtsmc_ld _d _fxtsmc_fallback

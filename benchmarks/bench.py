@@ -52,12 +52,17 @@ included), the latter being what a user waits for.
     against the targets, the latency against the delay study's budget, and the position RMSE
     over [2, 10] s and the settling time against the lockstep run's of (c). The composed run at
     real time of the last round is kept as free_run.json (the delay study's `--jitter` file).
-Printed in the order a, b, e, c, e, f, g, h, d, i. Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
+(j) The pinned arithmetic's cost (docs/portable_numbers.md; benchmarks/bench_arithmetic.py): the
+    law's µs per call and the in-process loop's control steps/s, pinned and with the machine's own
+    kernels, each a process of its own (both are read at process start), interleaved, medians.
+Printed in the order a, b, e, j, c, e, f, g, h, d, i. Writes bench.json beside the printout. Not installed: run from a source tree (`make bench`),
 with the built packages on the path (`source env.sh`). Fewer rounds for a quick look:
 FXTSMC_BENCH_ROUNDS (a, b, e; 5), FXTSMC_BENCH_GRAPH_ROUNDS (c, e, f, g, h; 3),
 FXTSMC_BENCH_DEMO_RUNS (`make demo`; 1), FXTSMC_BENCH_RECORDING_MINUTES (d; 10, at least the steps
 of one graph run), FXTSMC_BENCH_FREE_ROUNDS (i; 3). FXTSMC_BENCH_ONLY=free runs (i) alone (with
-one lockstep run for its RMSE reference).
+one lockstep run for its RMSE reference); FXTSMC_BENCH_ONLY=arithmetic runs (j) alone;
+FXTSMC_BENCH_ONLY=viewers runs (k) alone (benchmarks/bench_viewers.py: the recorded lockstep graph
+with /tf at 100 Hz and off, steps/s and the bag's size per sim second).
 """
 
 from __future__ import annotations
@@ -77,7 +82,7 @@ import numpy as np
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
-from fxtsmc_tools.closed_loop import run_closed_loop
+from fxtsmc_studies.closed_loop import run_closed_loop
 from fxtsmc_sim.plant import PyBulletPlant, pybullet
 from fxtsmc_robots.robots import ARM3_ROBOT
 from fxtsmc_sim.scenarios import get_scenario
@@ -165,7 +170,7 @@ REPOSITORY = BENCHMARKS.parent
 
 
 def _nodes_executor() -> str:
-    from fxtsmc_msgs_py.node_main import DEFAULT_EXECUTOR
+    from fxtsmc_node.node_main import DEFAULT_EXECUTOR
 
     return os.environ.get("FXTSMC_EXECUTOR", DEFAULT_EXECUTOR)
 
@@ -173,7 +178,7 @@ def _nodes_executor() -> str:
 def _pingpong_round_trips_per_s(env: dict, one_process: bool = False) -> float:
     """Round trips/s of the bare ping-pong: two processes, or (one_process) both nodes in one
     process under one executor, the floor of nodes composed in one process."""
-    from fxtsmc_tools.processes import ProcessGroup
+    from fxtsmc_bringup.processes import ProcessGroup
 
     module = [sys.executable, str(BENCHMARKS / "dds_pingpong.py")]
     executor = ["--executor", _nodes_executor()]  # the nodes' executor
@@ -241,7 +246,7 @@ def _graph_rounds(env: dict, workdir: Path) -> dict:
 def _deliveries_per_step(unrecorded: dict, recorded: dict) -> float:
     """DDS deliveries (a message reaching one subscriber) per step of the unrecorded graph: the
     messages per topic in the recorded run's bag times the unrecorded run's subscribers."""
-    from fxtsmc_tools.bag.storage import open_bag
+    from fxtsmc_bag.storage import open_bag
 
     counts = open_bag(recorded["bag"]).counts
     return sum(counts.get(topic, 0) * subscribers for topic, subscribers in unrecorded["subscribers"].items()
@@ -285,8 +290,8 @@ def _run_measuring_peak_rss(argv: list[str], env: dict) -> tuple[float, str]:
 
 def _recorder_section(env: dict, run: dict) -> dict:
     """(d) on `run`, a recorded lockstep run's result dict (its bag kept)."""
-    from fxtsmc_tools.bag.storage import open_bag
-    from fxtsmc_tools.processes import ProcessGroup
+    from fxtsmc_bag.storage import open_bag
+    from fxtsmc_bringup.processes import ProcessGroup
     from traffic import TOPICS, published_per_step_run
 
     # (a) The real graph, recorded at its full rate.
@@ -308,7 +313,7 @@ def _recorder_section(env: dict, run: dict) -> dict:
     big_bag = graph_bag.parent / "ten_minutes"
     samples = []
     with ProcessGroup(env) as group:
-        recorder = group.start("recorder", [sys.executable, "-m", "fxtsmc_tools.bag", "record", "-s", "mcap",
+        recorder = group.start("recorder", [sys.executable, "-m", "fxtsmc_bag", "record", "-s", "mcap",
                                             "-o", str(big_bag), *TOPICS],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         traffic_started = time.perf_counter()
@@ -331,7 +336,7 @@ def _recorder_section(env: dict, run: dict) -> dict:
     final_bytes = samples[-1][0]
     at_tenth = next(mb for written, mb in samples if written >= 0.1 * final_bytes)
     rss = [mb for _, mb in samples]
-    report_cmd = [sys.executable, "-m", "fxtsmc_tools.report", "--json"]
+    report_cmd = [sys.executable, "-m", "fxtsmc_tools.cli", "report", "--json"]
     small_report_mb, _ = _run_measuring_peak_rss([*report_cmd, str(graph_bag)], env)
     big_report_mb, _ = _run_measuring_peak_rss([*report_cmd, str(big_bag)], env)
     return {
@@ -683,6 +688,11 @@ def main() -> int:
           f"bare step x{seven['bare_step_per_s'] / three['bare_step_per_s']:.2f}, "
           f"outside PyBullet x{seven['law_us_per_step'] / three['law_us_per_step']:.2f}")
 
+    from bench_arithmetic import measure_arithmetic, print_arithmetic
+
+    arithmetic = result["arithmetic"] = measure_arithmetic(ROUNDS)
+    print_arithmetic(arithmetic)
+
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
     os.environ.update(env)
@@ -746,4 +756,19 @@ def free_only() -> int:
 
 if __name__ == "__main__":
     np.seterr(all="raise")
-    sys.exit(free_only() if os.environ.get("FXTSMC_BENCH_ONLY") == "free" else main())
+    only = os.environ.get("FXTSMC_BENCH_ONLY")
+    if only == "viewers":
+        from bench_viewers import measure_viewers, print_viewers
+
+        viewer_env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        viewer_env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+        viewers = measure_viewers(viewer_env)
+        print_viewers(viewers)
+        Path("bench_viewers.json").write_text(json.dumps(viewers, indent=2) + "\n")
+        sys.exit(0)
+    if only == "arithmetic":
+        from bench_arithmetic import measure_arithmetic, print_arithmetic
+
+        print_arithmetic(measure_arithmetic(ROUNDS))
+        sys.exit(0)
+    sys.exit(free_only() if only == "free" else main())

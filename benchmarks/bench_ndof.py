@@ -16,7 +16,7 @@ import statistics
 import sys
 import time
 
-from fxtsmc_tools.closed_loop import run_closed_loop
+from fxtsmc_studies.closed_loop import run_closed_loop
 from fxtsmc_sim.plant import PyBulletPlant, pybullet
 from fxtsmc_sim.scenarios import get_scenario
 

@@ -9,7 +9,7 @@ reliable, depth 1, as a lockstep exchange needs. They go as serialized bytes (ra
 subscriptions, the pong echoes the bytes it takes), as the nodes send theirs
 (fxtsmc_msgs_py.wire); `--payload objects` sends and takes rclpy message objects instead.
 Each side spins the executor the nodes spin (`--executor loop`, fxtsmc_msgs_py's
-LoopExecutor, the default as in fxtsmc_msgs_py.node_main; `single` for rclpy's
+LoopExecutor, the default as in fxtsmc_node.node_main; `single` for rclpy's
 SingleThreadedExecutor), so the figure is what rclpy over this RMW can do per exchange with that executor.
 """
 
@@ -27,8 +27,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
 from fxtsmc_msgs_py import wire
-from fxtsmc_msgs_py.dds_transport import init_rclpy
-from fxtsmc_msgs_py.node_main import DEFAULT_EXECUTOR, EXECUTORS
+from fxtsmc_node.dds_transport import init_rclpy
+from fxtsmc_node.node_main import DEFAULT_EXECUTOR, EXECUTORS
 
 PING, PONG = "/fxtsmc_ping", "/fxtsmc_pong"
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)

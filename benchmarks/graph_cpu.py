@@ -31,8 +31,8 @@ SAMPLE_PERIOD_S = 0.2
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 ROLES = {  # a process's role by what its command line runs
     "fxtsmc_sim.plant_node": "plant", "fxtsmc_controller.controller_node": "controller",
-    "fxtsmc_sim.trajectory_node": "trajectory", "fxtsmc_tools.bag": "recorder", "bringup": "bring-up",
-    "fxtsmc_tools.graph": "graph",
+    "fxtsmc_sim.trajectory_node": "trajectory", "fxtsmc_bag": "recorder", "bringup": "bring-up",
+    "fxtsmc_bringup.graph": "graph",
 }
 
 

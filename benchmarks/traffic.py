@@ -25,7 +25,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_msgs_py.dds_transport import init_rclpy
+from fxtsmc_node.dds_transport import init_rclpy
 
 JOINTS = ("joint1", "joint2", "joint3")
 TOPICS = {

@@ -154,7 +154,7 @@ def publish(ticks: int, subscribers: int, match_timeout_s: float, sent_log: str 
     import rclpy
     from rclpy.duration import Duration
 
-    from fxtsmc_msgs_py.dds_transport import init_rclpy
+    from fxtsmc_node.dds_transport import init_rclpy
 
     init_rclpy()  # loopback-only, as the suite's nodes
     node = rclpy.create_node("bag_demo_publisher")
@@ -190,7 +190,7 @@ def publish(ticks: int, subscribers: int, match_timeout_s: float, sent_log: str 
 def listen(count: int, timeout_s: float) -> int:
     import rclpy
 
-    from fxtsmc_msgs_py.dds_transport import init_rclpy
+    from fxtsmc_node.dds_transport import init_rclpy
 
     init_rclpy()  # loopback-only, as the suite's nodes
     node = rclpy.create_node("bag_demo_listener")

@@ -1,63 +1,20 @@
 """Shared fixtures. Processes started by tests keep DDS on this machine and get a ROS domain of
 their own, claimed with a file lock, so parallel test runs do not hear each other."""
 
-import itertools
 import os
-import subprocess
-import tempfile
-import time
-from decimal import Decimal
-from pathlib import Path
 
 import pytest
 
-from fxtsmc_tools.domains import lock_domain
+from fxtsmc_arithmetic.pinning import pin_this_process
 
-# Domains 0-101 map to UDP ports below Linux's ephemeral range (ROS 2's domain ID guide);
-# FXTSMC_TEST_DOMAINS=LO-HI sets another range (e.g. to leave room for a graph of your own), and
-# FXTSMC_TEST_DOMAIN_LOCKS another folder for the locks.
-_held_domains: list[tuple[int, int]] = []  # (domain, locked fd), held until this process exits
-_domain_draws = itertools.count()
+pin_this_process()  # the suite's numbers are those of the pinned arithmetic (docs/portable_numbers.md)
 
-
-def _domain_range() -> range:
-    low, high = (int(x) for x in os.environ.get("FXTSMC_TEST_DOMAINS", "1-101").split("-"))
-    return range(low, high + 1)
-
-
-def fresh_domain_id() -> int:
-    """A ROS_DOMAIN_ID that no other test process on this machine uses: each one is claimed by
-    an exclusive lock on a file in the temp folder, held until this process exits, so that two
-    test runs at once never hear each other (a domain shared by two runs mixes their graphs).
-    When this process holds every free one, it reuses its own oldest (whose test has ended)."""
-    domains = _domain_range()
-    start = int(os.environ.get("FXTSMC_TEST_DOMAIN_BASE", os.getpid())) + next(_domain_draws)
-    locks = Path(os.environ.get("FXTSMC_TEST_DOMAIN_LOCKS", Path(tempfile.gettempdir()) / "fxtsmc-test-domains"))
-    held = {domain for domain, _ in _held_domains}
-    for k in range(len(domains)):
-        domain = domains[(start + k) % len(domains)]
-        if domain in held:
-            continue
-        fd = lock_domain(domain, locks)
-        if fd is not None:
-            _held_domains.append((domain, fd))
-            return domain
-    mine = [entry for entry in _held_domains if entry[0] in domains]
-    if not mine:
-        raise RuntimeError(f"every ROS domain in {domains} is held by other test runs")
-    _held_domains.remove(mine[0])
-    _held_domains.append(mine[0])
-    return mine[0][0]
-
-
-def terminate(process: subprocess.Popen, timeout_s: float) -> None:
-    """SIGTERM, then SIGKILL if the process has not exited within timeout_s."""
-    process.terminate()
-    try:
-        process.wait(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
+# The helpers (tests/helpers) are imported by the tests themselves; these names stay here for
+# test files written before the package existed.
+from helpers.domains import fresh_domain_id  # noqa: E402,F401 (after the pin, as every entry point)
+from helpers.numbers import assert_printed, half_unit, refusal  # noqa: E402,F401
+from helpers.processes import terminate  # noqa: E402,F401
+from helpers.waiting import spin_until  # noqa: E402,F401
 
 
 @pytest.fixture
@@ -100,7 +57,7 @@ class SessionTapes:
 
     get(scenario, control_rate_hz, law, switching) runs what `fxtsmc simulate --scenario S
     --control-rate R --physics-rate 10000 [--law L] [--switching V]` runs, through the function
-    behind `fxtsmc compare` (fxtsmc_tools.compare.run_law: run_closed_loop with the law of
+    behind `fxtsmc compare` (fxtsmc_studies.compare.run_law: run_closed_loop with the law of
     law_for_scenario). For the paper's law sampled explicitly that is bit for bit
     run_closed_loop's default controller (control_torque)."""
 
@@ -114,7 +71,7 @@ class SessionTapes:
             from fxtsmc_controller.robot_gains import controller_config
             from fxtsmc_controller.sampled_law import Switching
             from fxtsmc_sim.scenarios import get_scenario
-            from fxtsmc_tools.compare import run_law
+            from fxtsmc_studies.compare import run_law
 
             spec = get_scenario(scenario)
             sampling = Switching(switching, period_s=1.0 / control_rate_hz,
@@ -149,7 +106,7 @@ def probe(ros_env):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from fxtsmc_msgs_py.dds_transport import configure_environment
+    from fxtsmc_node.dds_transport import configure_environment
 
     configure_environment()  # this process's transport as the nodes' (loopback)
     context = rclpy.Context()
@@ -163,20 +120,77 @@ def probe(ros_env):
     rclpy.shutdown(context=context)
 
 
-def spin_until(executor, done, timeout_s: float = 120.0) -> bool:
-    """Spin until done() or the deadline (which only bounds a failure); done()'s last answer."""
-    deadline = time.monotonic() + timeout_s
-    while not done() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.02)
-    return done()
+@pytest.fixture
+def controller_args() -> tuple[str, ...]:
+    """The controller's --ros-args (a test parametrizes it to start with other parameters)."""
+    return ()
 
 
-def half_unit(printed: str) -> float:
-    """Half a unit of the last digit of a number as printed ("0.086530" -> 5e-7, "4.0e-5" -> 5e-7)."""
-    return 0.5 * 10.0 ** Decimal(printed).as_tuple().exponent
+@pytest.fixture
+def controller(probe, ros_env, tmp_path, controller_args):
+    """One controller process, driven by the probe in the plant's and the trajectory's place
+    (helpers.graph.ControllerDriver)."""
+    from helpers.graph import ControllerDriver, start, stop
+
+    process = start("fxtsmc_controller.controller_node", ros_env, tmp_path, *controller_args)
+    try:
+        yield ControllerDriver(*probe, tmp_path / "controller_node.log")
+    finally:
+        stop([process])
 
 
-def assert_printed(measured: float, printed: str, what: str = "") -> None:
-    """`measured` equals a figure the README or docs print, to its printed digits (half a unit of
-    the last digit, as "%.3g"-style rounding would print it)."""
-    assert abs(measured - float(printed)) <= half_unit(printed) * (1 + 1e-9), f"{what}: {measured!r} vs {printed}"
+
+# ------------------------------------------------------------------ tiers (markers, pytest.ini)
+# Given here by file and fixture, so that a test file needs no marker lines of its own (a file
+# may still add pytestmark or @pytest.mark.X; these only add). `slow` is every test outside the
+# inner loop: `make test-fast` runs `-m "not slow"`, i.e. FAST_FILES but their SLOW_TESTS, and
+# of the graph only FAST_GRAPH_TESTS. A new test file is slow until it is listed in FAST_FILES.
+GRAPH_FIXTURES = {"ros_env", "probe", "controller"}  # a test using one starts real processes over DDS
+GRAPH_FILES = {  # files whose tests start processes or participants without those fixtures
+    "test_bag.py", "test_bag_readers.py", "test_borrowed_internals.py", "test_dds_pingpong.py",
+    "test_foxglove_decode.py", "test_graph_cpu.py", "test_iiwa7.py", "test_loop_executor.py", "test_processes.py",
+    "test_ros2cli_jazzy.py", "test_urdf_graph.py",
+}
+GOLDEN_FIXTURES = {"session_tapes", "paper68_10khz", "paper69_10khz"}  # the README's 10 s tapes
+GOLDEN_FILES = {  # files that hold numbers the README and docs print (or the pinned bits)
+    "test_readme_numbers.py", "test_docs_numbers.py", "test_sensing_numbers.py", "test_portable_numbers.py",
+    "test_design_readme.py", "test_integral_analysis.py", "test_delay_study.py",
+}
+FAST_FILES = {  # the inner loop's files: the pure law and its parts, the wire format, the checks of values
+    "test_law.py", "test_sampled_law.py", "test_gains.py", "test_parameters.py", "test_wire.py", "test_interface.py",
+    "test_transforms.py", "test_error_window.py", "test_free_running.py", "test_robot.py", "test_plant.py",
+    "test_link_poses.py", "test_reference_points.py", "test_protective_stop.py", "test_launch_files.py",
+    "test_viewer_description.py", "test_urdf_scenario.py",
+}
+SLOW_TESTS = (  # of FAST_FILES, those of seconds (closed-loop runs; --durations of a run): file::test
+    "test_protective_stop.py::test_the_defaults_do_not_trip_on_",
+    "test_protective_stop.py::test_a_command_delay_that_drives_the_run_away_warns_then_trips",
+    "test_sampled_law.py::test_implicit_removes_the_chattering_in_the_closed_loop",
+    "test_plant.py::test_the_panda_steps_with_its_fingers_held",
+)
+FAST_GRAPH_TESTS = (  # the graph's share of the fast subset: one bit-for-bit lockstep run, one refusal per node
+    "test_graph_lockstep.py::test_lockstep_graph_reproduces_the_in_process_loop[physics-1kHz-windows-of-100]",
+    "test_node_parameters.py::test_a_bad_parameter_at_start_up_is_one_line_and_exit_2[fxtsmc_sim-plant-scenario:=nope-",
+    "test_node_parameters.py::test_a_bad_parameter_at_start_up_is_one_line_and_exit_2[fxtsmc_sim-trajectory-window_s:",
+    "test_node_parameters.py::test_a_bad_parameter_at_start_up_is_one_line_and_exit_2[fxtsmc_controller-controller-law:",
+)
+
+
+def _test_id(item) -> str:
+    """file.py::test[params] (the node id without its folder)."""
+    return item.nodeid.rsplit("/", 1)[-1]
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        file, test_id = item.path.name, _test_id(item)
+        fixtures = set(getattr(item, "fixturenames", ()))
+        graph = file in GRAPH_FILES or bool(fixtures & GRAPH_FIXTURES)
+        if graph:
+            item.add_marker(pytest.mark.graph)
+        if file in GOLDEN_FILES or fixtures & GOLDEN_FIXTURES:
+            item.add_marker(pytest.mark.golden)
+        fast = (file in FAST_FILES and not graph and not test_id.startswith(SLOW_TESTS)) or \
+            test_id.startswith(FAST_GRAPH_TESTS)
+        if not fast:
+            item.add_marker(pytest.mark.slow)

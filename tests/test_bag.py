@@ -20,18 +20,18 @@ import pytest
 import yaml
 
 import bag_demo_publisher as demo
-from conftest import fresh_domain_id
-from fxtsmc_tools.bag import layout
-from fxtsmc_tools.bag.info import file_size_text, seconds_text
-from fxtsmc_tools.bag.player import scheduled
-from fxtsmc_tools.bag.recorder import HOUSEKEEPING_PERIOD_S
-from fxtsmc_tools.bag.storage import CHUNK_BYTES, CHUNK_MAX_AGE_S, BagMessage
-from fxtsmc_tools.processes import ProcessGroup
+from helpers.domains import fresh_domain_id
+from fxtsmc_bag import layout
+from fxtsmc_bag.info import file_size_text, seconds_text
+from fxtsmc_bag.player import scheduled
+from fxtsmc_bag.recorder import HOUSEKEEPING_PERIOD_S
+from fxtsmc_bag.storage import CHUNK_BYTES, CHUNK_MAX_AGE_S, BagMessage
+from fxtsmc_bringup.processes import ProcessGroup
 
 ROOT = Path(__file__).resolve().parents[1]
 TOOLS_SRC = ROOT / "ros2_ws" / "src" / "fxtsmc_tools"
 DEMO = str(Path(__file__).with_name("bag_demo_publisher.py"))
-BAG = [sys.executable, "-m", "fxtsmc_tools.bag"]
+BAG = [sys.executable, "-m", "fxtsmc_bag"]
 TICKS = 200  # 2 s of the demo at 100 Hz: 100 /joint_states, 100 commands, 200 /clock
 # Timing is held against the sender's own clock (the demo's --sent-log, a player's DDS source
 # timestamps), never against how long the test waited, so a loaded machine cannot break it.

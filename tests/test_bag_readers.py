@@ -1,7 +1,7 @@
 """A bag of `fxtsmc bringup` read message by message by each independent reader installed:
 mcap_ros2's DecoderFactory, and rosbags both ways (AnyReader with the bag's own definitions,
 Reader with the Jazzy typestore). Each decoded message must equal what our own reader gives
-(fxtsmc_tools.bag with rclpy's deserialize_message), field by field and floats bit for bit.
+(fxtsmc_bag with rclpy's deserialize_message), field by field and floats bit for bit.
 
 Bags recorded before issue 15 end each /reference message with 4 bytes past its last field
 (serialize_message's size; a publish of the message sends it without them), which rosbags
@@ -22,11 +22,12 @@ from collections import defaultdict
 from pathlib import Path
 
 import pytest
-from conftest import fresh_domain_id, spin_until
+from helpers.domains import fresh_domain_id
+from helpers.waiting import spin_until
 
 from fxtsmc_msgs_py import interface as fx
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+BAGS_PAGE = Path(__file__).resolve().parents[1] / "docs" / "bags.md"  # what the README's Bags section became
 DURATION_S = 0.5  # sim time: 500 lockstep steps, so 500 to 501 messages (or points) on every loop topic
 CONTROL_RATE_HZ = 1000.0
 LOOP_TOPICS = (fx.TOPIC_JOINT_STATES, fx.TOPIC_REFERENCE, fx.TOPIC_COMMANDS, fx.TOPIC_DIAGNOSTICS,
@@ -41,14 +42,16 @@ SIZE_MISMATCH = "CDR message size mismatch for 'trajectory_msgs/msg/JointTraject
 @pytest.fixture(scope="module")
 def bringup_bag(tmp_path_factory) -> Path:
     """The bag folder of one recorded lockstep bring-up of paper68 (DURATION_S, 1 kHz, 1 kHz)."""
-    from fxtsmc_tools.bringup import BringupPlan, run_bringup
+    from fxtsmc_bringup.bringup import Outcome, run_bringup
+    from fxtsmc_bringup.plan import BringupPlan
 
     bag = tmp_path_factory.mktemp("readers") / "paper68"
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(fresh_domain_id()))
     plan = BringupPlan(scenario="paper68", mode="lockstep", duration_s=DURATION_S,
                        control_rate_hz=CONTROL_RATE_HZ, physics_rate_hz=CONTROL_RATE_HZ, bag_dir=bag)
-    code, result = run_bringup(plan, env=env)
-    assert code == 0, result.get("error")
+    run = run_bringup(plan, env=env)
+    result = run.facts
+    assert run.outcome is Outcome.DONE, result.get("error")
     return bag
 
 
@@ -57,8 +60,8 @@ def ours(bringup_bag) -> dict[str, list]:
     """topic -> [(log time ns, raw bytes, message)] in log-time order, read by our own reader."""
     from rclpy.serialization import deserialize_message
 
-    from fxtsmc_tools.bag.ros import message_class
-    from fxtsmc_tools.bag.storage import open_bag
+    from fxtsmc_bag.ros import message_class
+    from fxtsmc_bag.storage import open_bag
 
     bag = open_bag(str(bringup_bag))
     classes = {topic.name: message_class(topic.type) for topic in bag.topics}
@@ -100,12 +103,12 @@ def assert_same_messages(topic: str, decoded: list, expected: list) -> None:
 
 
 def readme_snippet() -> str:
-    """The one python block of the README's Bags section."""
-    text = README.read_text()
+    """The one python block of the Bags section (docs/bags.md)."""
+    text = BAGS_PAGE.read_text()
     section = text[text.index("\n## Bags\n"):]
-    section = section[:section.index("\n## ", 1)]
+    section = section[:section.find("\n## ", 1) % (len(section) + 1)]  # to the next section, or the end
     blocks = re.findall(r"\n```python\n(.*?)\n```\n", section, flags=re.S)
-    assert len(blocks) == 1, f"the README's Bags section has {len(blocks)} python blocks, not one (reading with rosbags)"
+    assert len(blocks) == 1, f"docs/bags.md's Bags section has {len(blocks)} python blocks, not one (reading with rosbags)"
     return blocks[0]
 
 
@@ -189,7 +192,7 @@ def test_every_reference_ends_with_its_last_field(ours):
 @pytest.fixture(scope="module")
 def old_form_bag(bringup_bag, ours, tmp_path_factory) -> Path:
     """The bag rewritten as bags were before issue 15: 4 zero bytes after every /reference."""
-    from fxtsmc_tools.bag.storage import BagWriter, open_bag
+    from fxtsmc_bag.storage import BagWriter, open_bag
 
     folder = tmp_path_factory.mktemp("old-form") / "paper68"
     bag = open_bag(str(bringup_bag))
@@ -215,7 +218,7 @@ def test_rosbags_refuses_the_old_references(old_form_bag, ours):
 @pytest.mark.parametrize("form", ["new", "old"])
 def test_the_readmes_rosbags_snippet_reads_every_message_to_our_values(bringup_bag, old_form_bag, ours, form):
     namespace: dict = {}
-    exec(compile(readme_snippet(), f"{README}, Bags", "exec"), namespace)
+    exec(compile(readme_snippet(), f"{BAGS_PAGE}, Bags", "exec"), namespace)
     decoded = defaultdict(list)
     for topic, log_time_ns, message in namespace["read_bag"](bringup_bag if form == "new" else old_form_bag):
         decoded[topic].append((log_time_ns, message))

@@ -1,11 +1,12 @@
 """The library internals the suite borrows still exist and behave as their owner modules say
-(STYLE item 12). Each owner module names the library version it was written against; this test
+(docs/architecture.md, "Borrowed internals"). Each owner module names the library version it was written against; this test
 fails loudly when the installed version is another (or constraints.txt pins another), and checks
 every borrowed name, its signature where Python can read one, and its behaviour.
 
-Owners: fxtsmc_msgs_py/rclpy_internals.py (rclpy's C wait set, take, timer call, the executor's
-guard conditions, a future's executor) and fxtsmc_tools/scipy_internals.py (RK45's error-norm
-hook). mcap's chunk flush needs none: Writer.flush is public in the pinned mcap.
+Owners: fxtsmc_node/rclpy_internals.py (rclpy's C wait set, take, timer call, the executor's
+guard conditions, a future's executor), fxtsmc_studies/scipy_internals.py (RK45's error-norm
+hook), fxtsmc_arithmetic/numpy_internals.py (numpy's enabled dispatch levels) and
+fxtsmc_bringup/viser_internals.py (websockets' serve, which viser calls, wrapped by the view's gate). mcap's chunk flush needs none: Writer.flush is public in the pinned mcap.
 """
 
 import importlib.metadata
@@ -40,17 +41,45 @@ def check_version(owner) -> None:
         f"{installed} is installed: re-check every borrowed name it uses")
 
 
+# --- numpy ---------------------------------------------------------------------------------
+
+def test_numpy_is_the_version_numpy_internals_was_written_against():
+    from fxtsmc_arithmetic import numpy_internals
+    check_version(numpy_internals)
+
+
+def test_numpys_cpu_features_answer_for_the_levels_a_process_starts_with(tmp_path):
+    # The same dict answers per process: the levels numpy enabled under the environment it was
+    # imported with (here a child process each, since numpy reads it once).
+    import os
+    import subprocess
+    import sys
+
+    from fxtsmc_arithmetic import numpy_internals, pinning
+
+    probe = "from fxtsmc_arithmetic.numpy_internals import enabled_x86_levels as f; print(','.join(f()))"
+    levels = {}
+    for setting in ("X86_V2", None):
+        env = {k: v for k, v in os.environ.items() if k != pinning.NUMPY_VARIABLE}
+        if setting:
+            env[pinning.NUMPY_VARIABLE] = setting
+        out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
+        levels[setting] = out.stdout.strip().split(",")
+    assert levels["X86_V2"] == ["X86_V2"]
+    assert set(levels[None]) <= set(numpy_internals.X86_LEVELS) and levels[None][0] == "X86_V2"
+
+
 # --- scipy ---------------------------------------------------------------------------------
 
 def test_scipy_is_the_version_scipy_internals_was_written_against():
-    from fxtsmc_tools import scipy_internals
+    from fxtsmc_studies import scipy_internals
     check_version(scipy_internals)
 
 
 def test_rk45_error_norm_hook_has_the_borrowed_signatures():
     from scipy.integrate import RK45
 
-    from fxtsmc_tools.scipy_internals import BORROWED
+    from fxtsmc_studies.scipy_internals import BORROWED
     for name, parameters in BORROWED.items():
         method = getattr(RK45, name, None)
         assert callable(method), f"scipy's RK45 no longer has {name}"
@@ -60,7 +89,7 @@ def test_rk45_error_norm_hook_has_the_borrowed_signatures():
 def test_rk45_step_calls_the_hook_with_its_error_scale_and_uses_its_norm():
     from scipy.integrate import RK45
 
-    from fxtsmc_tools.scipy_internals import MaxNormRK45
+    from fxtsmc_studies.scipy_internals import MaxNormRK45
 
     def fun(t, y):
         return np.array([y[1], -50.0 * y[0] - 0.3 * y[1]])
@@ -96,7 +125,7 @@ def test_rk45_step_calls_the_hook_with_its_error_scale_and_uses_its_norm():
 # --- rclpy ---------------------------------------------------------------------------------
 
 def test_rclpy_is_the_version_rclpy_internals_was_written_against():
-    from fxtsmc_msgs_py import rclpy_internals
+    from fxtsmc_node import rclpy_internals
     check_version(rclpy_internals)
 
 
@@ -105,7 +134,7 @@ def test_rclpy_c_layer_has_the_borrowed_names():
     from rclpy.subscription import Subscription
     from rclpy.task import Future
 
-    from fxtsmc_msgs_py import rclpy_internals
+    from fxtsmc_node import rclpy_internals
     for method in rclpy_internals.WAIT_SET_METHODS:
         assert callable(getattr(_rclpy.WaitSet, method, None)), f"_rclpy.WaitSet.{method} is gone"
     for cls, method in ((_rclpy.Subscription, "take_message"), (_rclpy.Timer, "call_timer"),
@@ -120,7 +149,7 @@ def test_rclpy_c_layer_has_the_borrowed_names():
 def node():
     import rclpy
 
-    from conftest import fresh_domain_id
+    from helpers.domains import fresh_domain_id
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=fresh_domain_id())
     node = rclpy.create_node("borrowed_internals", context=context)
@@ -131,7 +160,7 @@ def node():
 
 def wait_for(node, ready, *, subscriptions=(), guards=(), timers=(), clients=(), services=()):
     """Wait (polling rcl_wait through the borrowed wait set) until `ready(pointers)`."""
-    from fxtsmc_msgs_py import rclpy_internals as internals
+    from fxtsmc_node import rclpy_internals as internals
     deadline = time.monotonic() + TIMEOUT_S
     while time.monotonic() < deadline:
         ws = internals.wait_set(list(subscriptions), list(guards), list(timers), list(clients),
@@ -147,7 +176,7 @@ def wait_for(node, ready, *, subscriptions=(), guards=(), timers=(), clients=(),
 def test_wait_set_take_message_and_callback_type_behave(node):
     from std_msgs.msg import Float64MultiArray
 
-    from fxtsmc_msgs_py import rclpy_internals as internals
+    from fxtsmc_node import rclpy_internals as internals
     one_arg = node.create_subscription(Float64MultiArray, "/borrowed", lambda msg: None, 10)
     two_args = node.create_subscription(Float64MultiArray, "/borrowed", lambda msg, info: None, 10,
                                         raw=True)
@@ -170,7 +199,7 @@ def test_wait_set_take_message_and_callback_type_behave(node):
 def test_guard_conditions_and_timer_call_behave(node):
     from rclpy.executors import Executor
 
-    from fxtsmc_msgs_py import rclpy_internals as internals
+    from fxtsmc_node import rclpy_internals as internals
     executor = Executor(context=node.context)
     guards = internals.executor_guard_conditions(executor)
     assert len(guards) == 2 and all(g is not None and g.handle is not None for g in guards)
@@ -192,8 +221,8 @@ def test_service_request_client_response_and_future_executor_behave(node):
     from rclpy.task import Future
     from std_srvs.srv import Trigger
 
-    from fxtsmc_msgs_py import rclpy_internals as internals
-    from fxtsmc_msgs_py.loop_executor import LoopExecutor
+    from fxtsmc_node import rclpy_internals as internals
+    from fxtsmc_node.loop_executor import LoopExecutor
     service = node.create_service(Trigger, "/borrowed_trigger", lambda request, response: response)
     client = node.create_client(Trigger, "/borrowed_trigger")
     assert client.wait_for_service(timeout_sec=TIMEOUT_S)
@@ -219,3 +248,19 @@ def test_service_request_client_response_and_future_executor_behave(node):
     executor.spin_once(timeout_sec=0)  # tasks run after the (here no) callbacks
     assert done == [7]
     executor.shutdown()
+
+
+# --- viser ---------------------------------------------------------------------------------
+
+def test_viser_is_the_version_viser_internals_was_written_against():
+    from fxtsmc_bringup import viser_internals
+    check_version(viser_internals)
+
+
+def test_viser_serves_through_websockets_serve_with_a_process_request():
+    """viser_internals wraps websockets.asyncio.server.serve: viser must still call it, by that
+    name, with a process_request (its HTTP file server); the gate's own test is tests/test_view.py."""
+    import viser.infra._infra as infra
+
+    source = inspect.getsource(infra)
+    assert "websockets.asyncio.server.serve(" in source and "process_request=" in source

@@ -19,13 +19,15 @@ import textwrap
 
 import pytest
 import yaml
-from conftest import fresh_domain_id
+from helpers.domains import fresh_domain_id
+from helpers.cli import FXTSMC
 
 RATE = "1000"  # control = physics = 1 kHz: 10 000 lockstep steps, about half a minute here
 DEMO_RATES = ("--control-rate", "1000", "--physics-rate", "10000")  # the Makefile's `demo`
 STEPS = 10_000  # paper68's 10 s at 1 kHz control
 MID_RUN_S = 0.5  # sim time: the run has started and is far from its 10 s horizon
 DEADLINE_S = 120.0  # wall, for one wait (bounds a failure only)
+LONG_RUN_S = 120.0  # sim time of the runs a test stops mid-way (never reached)
 METRIC_KEYS = ("rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm", "peak_torque_steady_nm",
                "settling_time_s")
 
@@ -91,7 +93,7 @@ def _wait_for_sim_time(env, t_s: float, process: subprocess.Popen, timeout_s: fl
 
 
 def _bringup(env, *args, **popen):
-    return subprocess.Popen([sys.executable, "-m", "fxtsmc_tools.cli", "bringup", "--scenario", "paper68", *args],
+    return subprocess.Popen([*FXTSMC, "bringup", "--scenario", "paper68", *args],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
 
 
@@ -114,7 +116,7 @@ def paper68_run(tmp_path_factory):
 def test_bringup_gives_the_in_process_numbers_bit_for_bit(paper68_run):
     """`make demo`'s run prints the metrics `fxtsmc simulate` prints at the same rates."""
     live, _, err, env = paper68_run
-    simulate = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", "paper68",
+    simulate = subprocess.run([*FXTSMC, "simulate", "--scenario", "paper68",
                                *DEMO_RATES, "--json"], env=env, capture_output=True, text=True, timeout=300)
     assert simulate.returncode == 0, simulate.stderr
     in_process = json.loads(simulate.stdout)
@@ -151,9 +153,9 @@ def test_the_demo_run_holds_the_in_process_floats_bit_for_bit(paper68_run):
     from std_msgs.msg import Float64MultiArray
 
     from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_tools.closed_loop import run_closed_loop
+    from fxtsmc_studies.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
-    from fxtsmc_tools.bag.storage import open_bag
+    from fxtsmc_bag.storage import open_bag
 
     _, bag, _, _ = paper68_run
     states, diagnostics = {}, {}  # stamp -> the first message with it (a republished state keeps its stamp)
@@ -190,7 +192,7 @@ def test_a_comparison_law_through_the_graph_matches_the_in_process_tables(ros_en
         process.kill()
     assert process.returncode == 0, err[-3000:]
     live = json.loads(out)
-    simulate = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", "paper68",
+    simulate = subprocess.run([*FXTSMC, "simulate", "--scenario", "paper68",
                                "--law", "ntsm", "--control-rate", RATE, "--physics-rate", RATE, "--json"],
                               env=ros_env, capture_output=True, text=True, timeout=300)
     in_process = json.loads(simulate.stdout)
@@ -204,7 +206,7 @@ def test_a_comparison_law_through_the_graph_matches_the_in_process_tables(ros_en
 def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
     live, bag, err, env = paper68_run
     assert live["report_matches_live"] is True and len(live["figures"]) == 7
-    report = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "report", str(bag), "--json"],
+    report = subprocess.run([*FXTSMC, "report", str(bag), "--json"],
                             env=env, capture_output=True, text=True, timeout=300)
     assert report.returncode == 0, report.stderr
     result = json.loads(report.stdout)
@@ -221,7 +223,7 @@ def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
     from trajectory_msgs.msg import JointTrajectory
 
     from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_tools.bag.storage import open_bag
+    from fxtsmc_bag.storage import open_bag
 
     counts = result["message_counts"]
     republished = "republishing" in err
@@ -249,7 +251,7 @@ def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run):
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
-    from fxtsmc_tools.bag.storage import open_bag
+    from fxtsmc_bag.storage import open_bag
 
     def fields(msg):
         return (msg.header.stamp.sec, msg.header.stamp.nanosec, list(msg.name), list(msg.position),
@@ -277,7 +279,7 @@ def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run):
     try:
         # The player's writer keeps the last 1000 (the recorded QoS) and the listener is a plain
         # rclpy node: play at twice the recorded pace, which it follows on a loaded machine too.
-        play = subprocess.run([sys.executable, "-m", "fxtsmc_tools.bag", "play", str(bag), "--topics", "/joint_states",
+        play = subprocess.run([sys.executable, "-m", "fxtsmc_bag", "play", str(bag), "--topics", "/joint_states",
                                "--rate", "2", "--wait-for-subscribers", "30"], env=env, capture_output=True,
                               text=True, timeout=300)
         assert play.returncode == 0, play.stderr
@@ -293,7 +295,7 @@ def test_report_bad_input_is_a_clear_error(paper68_run, tmp_path):
     _, bag, _, env = paper68_run
 
     def report(path) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "report", str(path)], env=env,
+        return subprocess.run([*FXTSMC, "report", str(path)], env=env,
                               capture_output=True, text=True, timeout=120)
 
     missing = report(tmp_path / "nope")
@@ -314,10 +316,12 @@ def test_report_bad_input_is_a_clear_error(paper68_run, tmp_path):
 
 
 @pytest.mark.parametrize("options, victim, module", [(("--separate",), "controller", b"controller_node"),
-                                                     ((), "graph", b"fxtsmc_tools.graph")], ids=["separate", "composed"])
+                                                     ((), "graph", b"fxtsmc_bringup.graph")], ids=["separate", "composed"])
 def test_a_dying_node_fails_the_bringup_and_leaves_no_orphans(ros_env, options, victim, module):
     env, tag = _tagged(ros_env)
-    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record", *options)
+    # a horizon far past the kill: on a quiet machine 10 s of sim time at 1 kHz pass in a few seconds
+    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record", "--duration", str(LONG_RUN_S),
+                       *options)
     try:
         deadline = time.monotonic() + DEADLINE_S
         found = []
@@ -326,7 +330,7 @@ def test_a_dying_node_fails_the_bringup_and_leaves_no_orphans(ros_env, options, 
             time.sleep(0.2)  # polling
         assert found, f"the {victim} process never started"
         mid_run_ns = _wait_for_sim_time(ros_env, MID_RUN_S, process)
-        assert MID_RUN_S <= mid_run_ns / 1e9 < 10.0 and process.poll() is None, (mid_run_ns, process.poll())
+        assert MID_RUN_S <= mid_run_ns / 1e9 < LONG_RUN_S and process.poll() is None, (mid_run_ns, process.poll())
         os.kill(found[0], signal.SIGKILL)
         out, err = process.communicate(timeout=120)
     finally:
@@ -340,10 +344,11 @@ def test_a_dying_node_fails_the_bringup_and_leaves_no_orphans(ros_env, options, 
 @pytest.mark.parametrize("options, processes", [(("--separate",), 4), ((), 2)], ids=["separate", "composed"])
 def test_ctrl_c_stops_every_process(ros_env, options, processes):
     env, tag = _tagged(ros_env)
-    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record", *options)
+    process = _bringup(env, "--control-rate", RATE, "--physics-rate", RATE, "--no-record", "--duration", str(LONG_RUN_S),
+                       *options)
     try:
         mid_run_ns = _wait_for_sim_time(ros_env, MID_RUN_S, process)
-        assert MID_RUN_S <= mid_run_ns / 1e9 < 10.0 and process.poll() is None, (mid_run_ns, process.poll())
+        assert MID_RUN_S <= mid_run_ns / 1e9 < LONG_RUN_S and process.poll() is None, (mid_run_ns, process.poll())
         assert len(_processes_with(tag)) == processes  # the bring-up and its three nodes, or the one graph
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=120)

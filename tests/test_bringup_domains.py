@@ -13,21 +13,25 @@ import re
 import subprocess
 import sys
 
-from conftest import spin_until
+from helpers.cli import FXTSMC
+from helpers.waiting import spin_until
 
 RATES = ("--control-rate", "1000", "--physics-rate", "1000")
-REFUSAL = re.compile(r"ROS_DOMAIN_ID \d+ has another graph: (nodes /fxtsmc_\w+|/[\w/]+ \(published by)")
+REFUSAL = re.compile(r"ROS_DOMAIN_ID \d+ has another graph: (the bring-up of PID \d+: [^\n]+; stop it|nodes /fxtsmc_\w+|"
+                     r"/[\w/]+ \(published by)")
 DEADLINE_S = 300.0
 # The CLI runs at least the metric windows (9.6 s); shorter runs go through run_bringup itself.
 SHORT_RUN = """
 import json, sys
-from fxtsmc_tools.bringup import BringupPlan, run_bringup
+from fxtsmc_bringup.bringup import Outcome, run_bringup
+from fxtsmc_bringup.plan import BringupPlan
+from fxtsmc_tools.commands.bringup import EXIT_OF
 plan = BringupPlan(scenario=sys.argv[1], mode="lockstep", duration_s=float(sys.argv[2]), control_rate_hz=1000.0,
                    physics_rate_hz=1000.0, bag_dir=None)
-code, result = run_bringup(plan)
-print(result.get("error", ""), file=sys.stderr)
-print(json.dumps(result))
-sys.exit(code)
+run = run_bringup(plan)
+print(run.facts.get("error", ""), file=sys.stderr)
+print(json.dumps(run.facts))
+sys.exit(EXIT_OF[run.outcome])
 """
 
 
@@ -38,7 +42,7 @@ def short_bringup(env, scenario: str, duration_s: float) -> subprocess.Popen:
 
 def bringup(env, scenario: str, *extra: str) -> subprocess.Popen:
     """`fxtsmc bringup` for the scenario's 10 s, unrecorded."""
-    return subprocess.Popen([sys.executable, "-m", "fxtsmc_tools.cli", "bringup", "--scenario", scenario,
+    return subprocess.Popen([*FXTSMC, "bringup", "--scenario", scenario,
                              *RATES, "--no-record", "--json", *extra], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -49,7 +53,7 @@ def finish(process: subprocess.Popen) -> tuple[int, dict | None, str]:
 
 
 def in_process(scenario: str, env) -> dict:
-    done = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", scenario, *RATES,
+    done = subprocess.run([*FXTSMC, "simulate", "--scenario", scenario, *RATES,
                            "--json"], env=env, capture_output=True, text=True, timeout=DEADLINE_S, check=True)
     return json.loads(done.stdout)
 
@@ -71,11 +75,29 @@ def test_a_bringup_refuses_a_domain_where_a_graph_runs(probe, ros_env):
         first.kill()
 
 
-def test_two_bringups_started_together_never_mix(ros_env):
-    outcomes = [finish(run) for run in (short_bringup(ros_env, "paper68", 1.0), short_bringup(ros_env, "paper69", 1.0))]
-    assert any(code == 3 and "has another graph" in err for code, _, err in outcomes), outcomes
-    for code, result, err in outcomes:
-        assert (code == 0 and result["steps"] == 1000) or (code == 3 and "has another graph" in err), err
+RACE_ROUNDS = 20
+HOLDER = re.compile(r"ROS_DOMAIN_ID (\d+) has another graph: the bring-up of PID (\d+): ")
+
+
+def test_of_two_bringups_started_together_exactly_one_runs_every_time(ros_env):
+    """The start-up race (docs/reliability.md, "The start-up race"): two bring-ups started at the
+    same moment in one domain, RACE_ROUNDS times. Each time exactly one runs its own steps and
+    the other refuses (exit 3) naming the one that runs, by PID; never both refused, never both
+    run. Before the domain's lock, the one that ran could see the other's /fxtsmc_bringup node
+    in its discovery check and refuse too."""
+    domain = ros_env["ROS_DOMAIN_ID"]
+    for round_ in range(RACE_ROUNDS):
+        runs = [short_bringup(ros_env, scenario, 0.1) for scenario in ("paper68", "paper69")]
+        outcomes = [finish(run) for run in runs]
+        codes = sorted(code for code, _, _ in outcomes)
+        assert codes == [0, 3], f"round {round_}: exit codes {codes}: {[err for _, _, err in outcomes]}"
+        ran = next(k for k, (code, _, _) in enumerate(outcomes) if code == 0)
+        code, result, err = outcomes[ran]
+        assert result["steps"] == 100, (round_, err)  # its own plant's, answered once each
+        _, _, refused = outcomes[1 - ran]
+        named = HOLDER.search(refused)
+        assert named, (round_, refused)
+        assert named.groups() == (domain, str(runs[ran].pid)), (round_, refused)
 
 
 def test_domain_auto_gives_two_bringups_a_domain_each(ros_env):
@@ -95,7 +117,7 @@ def test_domain_auto_gives_two_bringups_a_domain_each(ros_env):
 
 
 def test_a_bad_domain_is_a_usage_error(ros_env):
-    done = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "bringup", "--scenario", "paper68",
+    done = subprocess.run([*FXTSMC, "bringup", "--scenario", "paper68",
                            "--domain", "300"], env=ros_env, capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert "a ROS domain ID is 0-232, got 300" in done.stderr

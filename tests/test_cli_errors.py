@@ -15,43 +15,12 @@ from pathlib import Path
 import pytest
 import yaml
 
-from fxtsmc_tools.bringup import FAILED_NODE_EXIT, INTERRUPTED_EXIT
-from fxtsmc_tools.cli import EXIT_FAILURE, EXIT_USAGE
+from helpers.cli import FXTSMC, assert_one_line, run_in_session as run
+from fxtsmc_tools.arguments import (EXIT_DESIGN_FAILED, EXIT_FAILURE, EXIT_GRAPH_FAILED as FAILED_NODE_EXIT, EXIT_INTERRUPTED as INTERRUPTED_EXIT,
+                                    EXIT_PROTECTIVE_STOP as PROTECTIVE_STOP_EXIT, EXIT_USAGE)
 
-FXTSMC = [sys.executable, "-m", "fxtsmc_tools.cli"]
-ROS2_BAG = [sys.executable, "-m", "fxtsmc_tools.bag"]
-README = Path(__file__).resolve().parents[1] / "README.md"
-
-
-def run(argv: list[str], env: dict | None = None, cwd=None, timeout_s: float = 60) -> subprocess.CompletedProcess:
-    """`argv` in a session of its own; past the timeout every process of it is killed (a graph's
-    nodes too) and the test fails."""
-    env = dict(os.environ if env is None else env, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=cwd,
-                          start_new_session=True) as process:
-        try:
-            stdout, stderr = process.communicate(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.communicate()
-            pytest.fail(f"{' '.join(argv)} still ran after {timeout_s:g} s")
-    return subprocess.CompletedProcess(argv, process.returncode, stdout, stderr)
-
-
-def assert_one_line(result: subprocess.CompletedProcess, code: int, *fragments: str) -> str:
-    """Exit `code`, no traceback, and stderr one line (after argparse's usage block for exit 2),
-    holding every fragment; that line."""
-    assert "Traceback" not in result.stderr, result.stderr
-    assert result.returncode == code, result.stderr
-    lines = result.stderr.splitlines()
-    assert lines, "nothing on stderr"
-    if lines[0].startswith("usage:"):  # argparse: usage, its indented continuation lines, the error
-        assert code == EXIT_USAGE and all(line.startswith(" ") for line in lines[1:-1]), result.stderr
-    else:
-        assert len(lines) == 1, result.stderr
-    for fragment in fragments:
-        assert fragment in lines[-1], lines[-1]
-    return lines[-1]
+ROS2_BAG = [sys.executable, "-m", "fxtsmc_bag"]
+EXIT_CODES_PAGE = Path(__file__).resolve().parents[1] / "docs" / "getting-started.md"  # the exit-code table
 
 
 @pytest.fixture
@@ -69,7 +38,7 @@ def small_bag(folder: Path, payload: bytes | None = None) -> Path:
     from rclpy.serialization import serialize_message
 
     from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_tools.bag.storage import BagWriter, TopicInfo
+    from fxtsmc_bag.storage import BagWriter, TopicInfo
 
     writer = BagWriter(str(folder))
     writer.add_topic(TopicInfo(name=fx.TOPIC_DIAGNOSTICS, type="std_msgs/msg/Float64MultiArray"))
@@ -91,9 +60,9 @@ def test_the_small_bag_reports(tmp_path):
 # --- the README's table is the codes the commands use ---------------------------------------------
 
 def test_the_readme_lists_every_exit_code():
-    table = README.read_text().split("| code | meaning |")[1].split("\n\n")[0]
+    table = EXIT_CODES_PAGE.read_text().split("| code | meaning |")[1].split("\n\n")[0]
     assert [int(code) for code in re.findall(r"^\| (\d+) \|", table, re.M)] == \
-        [0, EXIT_FAILURE, EXIT_USAGE, FAILED_NODE_EXIT, INTERRUPTED_EXIT]
+        [0, EXIT_FAILURE, EXIT_USAGE, FAILED_NODE_EXIT, PROTECTIVE_STOP_EXIT, EXIT_DESIGN_FAILED, INTERRUPTED_EXIT]
 
 
 # --- limits on runs: refused before anything is allocated or started -------------------------------

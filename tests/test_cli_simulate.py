@@ -1,20 +1,12 @@
 """`fxtsmc simulate` as a user runs it: a real process, its stdout, stderr and exit code."""
 
 import json
-import os
-import subprocess
-import sys
 
 import pytest
+from helpers.cli import fxtsmc
 
 JSON_KEYS = {"rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm", "peak_torque_steady_nm",
              "settling_time_s", "wall_time_s", "steps_per_s"}
-
-
-def fxtsmc(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", *args], capture_output=True, text=True,
-                          env=env, timeout=300)
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +25,7 @@ def test_json_is_one_object_with_the_documented_keys(paper68_json):
 
 
 def test_json_matches_the_in_process_loop(paper68_json):
-    from fxtsmc_tools.closed_loop import run_closed_loop
+    from fxtsmc_studies.closed_loop import run_closed_loop
     from fxtsmc_sim.metrics import tape_metrics
     from fxtsmc_sim.scenarios import get_scenario
 

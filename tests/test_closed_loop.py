@@ -5,7 +5,7 @@ import pytest
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_sim.plant import physics_steps_per_control_step
-from fxtsmc_tools.closed_loop import run_closed_loop
+from fxtsmc_studies.closed_loop import run_closed_loop
 from fxtsmc_sim.metrics import rmse, settling_time, tape_metrics, tracking_metrics
 from fxtsmc_sim.scenarios import get_scenario
 

@@ -195,7 +195,7 @@ def test_non_finite_or_misshapen_input_is_a_value_error(name):
 
 @pytest.mark.parametrize("name", sorted(COMPARISON_LAWS))
 def test_converges_on_paper68_at_1khz(name):
-    from fxtsmc_tools.closed_loop import run_closed_loop
+    from fxtsmc_studies.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
 
     scenario = get_scenario("paper68")
@@ -209,7 +209,7 @@ def test_converges_on_paper68_at_1khz(name):
 # --- fxtsmc compare ------------------------------------------------------------------------------
 
 def test_chattering_index_and_control_energy_by_hand():
-    from fxtsmc_tools.compare import chattering_index, control_energy
+    from fxtsmc_studies.compare import chattering_index, control_energy
 
     t = np.arange(12) * 1.0  # 1 Hz; [2, 10] s holds samples 2..10
     tau = np.zeros((12, 2))
@@ -223,7 +223,7 @@ def test_chattering_index_and_control_energy_by_hand():
 
 def compare_cli(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.compare", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "compare", *args], capture_output=True, text=True,
                           env=env, timeout=300)
 
 

@@ -1,10 +1,7 @@
-"""The continuous-time reference run (fxtsmc_tools.continuous): its RHS against PyBullet, its
+"""The continuous-time reference run (fxtsmc_studies.continuous): its RHS against PyBullet, its
 agreement with the sampled loop before sliding, its options and its CLI."""
 
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pybullet as p
@@ -12,10 +9,11 @@ import pytest
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
-from fxtsmc_tools.closed_loop import run_closed_loop
-from fxtsmc_tools.continuous import ArmClosedLoopODE, SolverOptions, SolverStalled, run_continuous
+from fxtsmc_studies.closed_loop import run_closed_loop
+from fxtsmc_studies.continuous import ArmClosedLoopODE, SolverOptions, SolverStalled, run_continuous
 from fxtsmc_robots.arm3 import ARM3
 from fxtsmc_sim.scenarios import get_scenario
+from helpers.cli import fxtsmc
 
 PAPER68 = get_scenario("paper68")
 # Both sides in double precision, different operation orders (as tests/test_robot.py): 1e-9
@@ -124,12 +122,6 @@ def test_simulinks_zero_crossing_detection_on_sign_s_hits_the_consecutive_crossi
     # diagnostic (1000 consecutive crossings) stops the run.
     with pytest.raises(SolverStalled, match=r"at t = 0\.1\d* s the simulation hits \(1000\) consecutive"):
         run_continuous(scenario=PAPER68, options=SolverOptions(zero_crossing=True), duration_s=0.2)
-
-
-def fxtsmc(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", *args], capture_output=True, text=True,
-                          env=env, timeout=300)
 
 
 def test_cli_continuous_prints_the_tables_metrics():

@@ -1,7 +1,7 @@
 """The controller's human-rate status on /diagnostics (diagnostic_msgs/DiagnosticArray every
 interface.STATUS_PERIOD_S of wall time), through real processes and real DDS (a domain of its own).
 
-A lockstep graph (the three nodes composed, `python -m fxtsmc_tools.graph`) runs 2.5 s of sim
+A lockstep graph (the three nodes composed, `python -m fxtsmc_bringup.graph`) runs 2.5 s of sim
 time while an rclpy probe records the status and the 1 kHz diagnostics; the status's RMS of e is
 checked against the RMS of the recorded e over the same last second. Two lone controllers show
 the WARN level: gains outside Theorem 1, and a refusal counter that rose since the last status.
@@ -18,19 +18,21 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from conftest import spin_until
+from helpers.waiting import spin_until
 from fxtsmc_controller.controller_node import ControllerNode
 from fxtsmc_controller.parameters import GAIN_NAMES
 from fxtsmc_msgs_py import interface as fx
-from test_graph_lockstep import DEADLINE_S, JOINTS, PAPER_YAML, TIMEOUT_S, call, set_parameter, start, stop
+from helpers.graph import DEADLINE_S, JOINTS, PAPER_YAML, TIMEOUT_S, call, set_parameter, start, stop
 
 CONTROLLER = ControllerNode.NODE_NAME
 DURATION_S = 2.5  # sim; more than the RMS window of 1 s, so later windows have left t = 0 behind
 MS = 1_000_000  # ns: the control period at the plant's default 1 kHz
 WINDOW_STATES = 1000  # the last second of sim time at 1 kHz (error_window.WINDOW_S / 1 ms)
 RMS_RTOL = 1e-9  # the node sums the same squares in another order than numpy
-KEYS = ["t", "rms_e_rad", "joints", "k", "law", "switching", *GAIN_NAMES, "torque_limit", "theorem_ok",
-        "commands", "bad_joint_states", "bad_references", "unreferenced_states", "gain_updates", "commands_per_s"]
+KEYS = ["t", "rms_e_rad", "peak_e_rad", "joints", "k", "law", "switching", *GAIN_NAMES, "torque_limit", "theorem_ok",
+        "commands", "bad_joint_states", "bad_references", "unreferenced_states", "gain_updates", "commands_per_s",
+        "protective_stop", "protective_stops", "stop_error_rad", "stop_k_max", "stop_torque_rate", "stop_hold", "warn_rms_e_rad",
+        "warn_rms_rise", "warn_error_fraction"]
 
 
 class StatusListener:
@@ -67,13 +69,13 @@ def test_the_status_comes_at_a_human_rate_with_the_rms_of_the_last_second_and_th
         Float64MultiArray, fx.TOPIC_DIAGNOSTICS,
         lambda m: errors.setdefault(fx.time_to_ns(fx.decode_blocks(m)["t"][0]), fx.decode_blocks(m)["e"]),
         fx.PACING_QOS)
-    process = start("fxtsmc_tools.graph", ros_env, tmp_path, "--params-file", str(PAPER_YAML),
+    process = start("fxtsmc_bringup.graph", ros_env, tmp_path, "--params-file", str(PAPER_YAML),
                     "-p", f"duration_s:={DURATION_S}", "-p", "autostart:=false")
     try:
         # From the start, before any state: no t, no RMS, the gains of the params file, OK.
         level, message, values = statuses.wait_for(executor, lambda v: True, "any values")
         assert list(values) == KEYS
-        assert (values["t"], values["rms_e_rad"], values["k"]) == ("none", "none", "none")
+        assert (values["t"], values["rms_e_rad"], values["peak_e_rad"], values["k"]) == ("none",) * 4
         assert level == fx.STATUS_OK and message == "no state answered yet, fxtsmc explicit", message
         assert values["joints"] == ",".join(JOINTS) and values["k_s"] == "200.0,100.0,35.0"
         assert values["theorem_ok"] == "true" and values["gain_updates"] == "0"
@@ -107,6 +109,7 @@ def test_the_status_comes_at_a_human_rate_with_the_rms_of_the_last_second_and_th
         if all(t_ns in errors for t_ns in window):
             e = np.array([errors[t_ns] for t_ns in window])
             np.testing.assert_allclose(rms, np.sqrt(np.mean(e ** 2, axis=0)), rtol=RMS_RTOL, atol=0.0)
+            assert floats(values["peak_e_rad"]) == np.abs(e).max(axis=0).tolist()  # the largest |e| of the second
             compared.append(values["t"])
     print(f"\n{len(answered)} statuses during and after the run, {len(compared)} RMS compared, "
           f"{in_one_second} in one second")

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from conftest import terminate
+from helpers.processes import terminate
 
 MODULE = [sys.executable, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "dds_pingpong.py")]
 

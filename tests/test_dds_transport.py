@@ -1,4 +1,4 @@
-"""DDS on the loopback only (fxtsmc_msgs_py.dds_transport, docs/reliability.md).
+"""DDS on the loopback only (fxtsmc_node.dds_transport, docs/reliability.md).
 
 Every socket of the running nodes and of the recorder is inspected through /proc: its inode
 (from /proc/<pid>/fd) is looked up in the network tables (/proc/<pid>/net/udp, tcp, udp6,
@@ -20,7 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import spin_until, terminate
+from helpers.processes import terminate
+from helpers.waiting import spin_until
 
 NODES = ("fxtsmc_sim.plant_node", "fxtsmc_controller.controller_node", "fxtsmc_sim.trajectory_node")
 NET_TABLES = {"udp": socket.AF_INET, "tcp": socket.AF_INET, "udp6": socket.AF_INET6, "tcp6": socket.AF_INET6}
@@ -83,7 +84,7 @@ def wait_for_sockets(process: subprocess.Popen, count: int = 2) -> set[str]:
 def test_every_socket_of_the_graph_is_on_the_loopback(probe, ros_env, tmp_path):
     node, executor = probe
     processes = [start([sys.executable, "-m", module], ros_env, tmp_path / f"{module}.log") for module in NODES]
-    processes.append(start([sys.executable, "-m", "fxtsmc_tools.bag", "record", "-s", "mcap",
+    processes.append(start([sys.executable, "-m", "fxtsmc_bag", "record", "-s", "mcap",
                             "-o", str(tmp_path / "bag"), "/joint_states"], ros_env, tmp_path / "recorder.log"))
     try:
         # the probe (loopback too) discovers all of them: discovery works on the loopback alone
@@ -133,7 +134,7 @@ def test_a_bad_switch_is_one_line_and_exit_code_2(ros_env, tmp_path):
     ({"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}, {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}),
 ])
 def test_the_environment_the_profile_leaves(before, after):
-    from fxtsmc_msgs_py.dds_transport import PROFILE, configure_environment
+    from fxtsmc_node.dds_transport import PROFILE, configure_environment
 
     environ = dict(before)
     configure_environment(environ)

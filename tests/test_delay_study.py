@@ -1,5 +1,5 @@
 """The command delay of the in-process loop (run_closed_loop's command_delay_steps) and the delay
-study built on it (fxtsmc_tools.delay_study; issue 17: the latency budget of a free-running
+study built on it (fxtsmc_studies.delay_study; issue 17: the latency budget of a free-running
 graph). PyBullet in-process, no ROS."""
 
 import dataclasses
@@ -11,10 +11,10 @@ import pytest
 
 from fxtsmc_controller.law import LawTerms
 from fxtsmc_sim.scenarios import get_scenario
-from fxtsmc_tools import compare
-from fxtsmc_tools.cli import EXIT_USAGE
-from fxtsmc_tools.closed_loop import run_closed_loop
-from fxtsmc_tools.delay_study import (DelayHistogram, JitterFileError, delay_study, delay_table,
+from fxtsmc_tools.commands import compare
+from fxtsmc_tools.arguments import EXIT_USAGE
+from fxtsmc_studies.closed_loop import run_closed_loop
+from fxtsmc_studies.delay_study import (DelayHistogram, JitterFileError, delay_study, delay_table,
                                       read_delay_histogram, write_delay_figure)
 
 SCENARIO = get_scenario("paper68")

@@ -1,6 +1,6 @@
 """Golden checks of the numbers README.md ("Our robot", "A 7-DOF arm", "The law", "Sweeps and
 the Monte-Carlo", "What the theory guarantees") and docs/theory.md print, each computed by the
-command or function the text names, with a tolerance a regression fails (STYLE.md item 13).
+command or function the text names, with a tolerance a regression fails.
 
 Tolerances. Quantities that are pure arithmetic on a deterministic sample (the sampled bounds,
 Theorem 1's constants) are held to half a unit of the last digit printed. Run figures are held
@@ -33,11 +33,11 @@ G_n = n ln 2 − C (test_theory::test_series_diverges...), θ_e = 2.569565
 | fitted rates 298.6, 297.1, 323.9 /s: "297–299 /s on two joints and 324 /s on the third" (README; theory.md §4) | 298.59, 297.07, 323.90 | 0.2 /s | test_measured_sliding_phase_rates |
 | V ≤ 1 0.307 / 0.793 s, s settled 0.308 / 0.797 s (README: reaching 0.31 / 0.80 s), e settled 0.309 / 0.787 s (theory.md §5) | 0.3070/0.7931, 0.3083/0.7965, 0.3085/0.7874 | 0.6 ms | test_measured_settling_against_the_bounds |
 | bounds hold with a factor 18–47 to spare (theory.md §5) | 18.2, 47.1 | floor | test_measured_settling_against_the_bounds |
-| torque saturated 2.3 % / 7.5 % of samples; steady max|s| ≈ 0.02 rad/s; e floor 1.6e-5 rad (theory.md §5, summary) | 2.327 %/7.46 %, 0.0203/0.0208, 1.58e-5/1.55e-5 | printed digits | test_measured_settling_against_the_bounds |
+| torque saturated 2.3 % / 7.5 % of samples; steady max|s| ≈ 0.02 rad/s; e floor 1.5e-5 rad (theory.md §5, summary) | 2.3 %/7.5 %, 0.0196/0.0200, 1.51e-5/1.54e-5 (2026-12-22, pinned) | printed digits | test_measured_settling_against_the_bounds |
 | max ‖τ_a‖/b = 0.041 / 0.039; max ‖e‖ = 3.07 rad (paper69) (theory.md §1, §6) | 0.04144/0.03910, 3.0692 | ½ last digit | test_lumped_torque_along_the_runs |
 | (16) held on 0 % of paper68; combined < 0.1 %; per joint 99.9 % (theory.md §7) | 0 %, 0.032 %, 99.93 % | printed digits | test_lumped_torque_along_the_runs |
 | Monte-Carlo draws 0 and 101, rows of docs/montecarlo/runs.csv (README "Sweeps") | equal | byte for byte | test_monte_carlo_draws_reproduce_runs_csv |
-| 200 settle, 191 by 2 s, 2.03–2.41 s, |e_1(0)| ≥ 80.9° (80.95°), |e_i(0)| ≥ 49.8°, run 101 at 2.411 s, e(0) = [−94.3, −68.5, −86.6]°, median 1.06 s, median RMSE 4.2e-5/1.1e-4/1.1e-4, worst 2.5e-2 (joint 2, run 101), saturation in [0, 0.1] s (README "Sweeps") | as stated | printed digits | test_monte_carlo_summary_claims |
+| 200 settle, 191 by 2 s, 2.005–2.40 s, |e_1(0)| ≥ 80.9° (80.95°), |e_i(0)| ≥ 49.8°, run 101 at 2.398 s, e(0) = [−94.3, −68.5, −86.6]°, median 1.06 s, median RMSE 4.2e-5/1.1e-4/1.1e-4, worst 2.4e-2 (joint 2, run 101), saturation in [0, 0.1] s (README "Sweeps") | as stated | printed digits | test_monte_carlo_summary_claims |
 
 Corrected in the docs after these tests measured them: README "Sweeps" said the 9 late runs "all
 have |e_1(0)| ≥ 81°" (the smallest is 80.95°, run 89; now "≥ 80.9°"); theory.md §7 said ‖τ_a‖ ≈ 45–60
@@ -57,7 +57,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import assert_printed
+from helpers.numbers import assert_printed
 
 from fxtsmc_controller import theory
 from fxtsmc_controller.gains import Gains
@@ -68,16 +68,11 @@ MONTE_CARLO_DIR = ROOT / "docs" / "montecarlo"
 
 def command_json(handler_argv: list[str]) -> dict:
     """The JSON a `fxtsmc` command prints, run in this process through its own parser."""
-    from fxtsmc_tools import cli, theory_report
+    from fxtsmc_tools.cli import command_module
 
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        if handler_argv[0] == "theory":
-            code = theory_report.main(handler_argv[1:])
-        else:
-            parser = cli.build_parser()
-            args = parser.parse_args(handler_argv)
-            code = args.handler(args, args.parser)
+        code = command_module(handler_argv[0]).main(handler_argv[1:])
     assert code == 0
     return json.loads(out.getvalue())
 
@@ -94,7 +89,7 @@ def theory_json():
 @pytest.fixture(scope="module")
 def theory_report_for_runs():
     """The report `fxtsmc theory --measure` measures against (same defaults as the command)."""
-    from fxtsmc_tools.theory_report import DEFAULT_MARGIN, arm_inputs
+    from fxtsmc_studies.theory_report import DEFAULT_MARGIN, arm_inputs
 
     robot, _, reference, delta = arm_inputs(200_000, DEFAULT_MARGIN)
     return theory.theory_report(Gains(), robot, reference, delta)
@@ -106,7 +101,7 @@ def theory_report_for_runs():
 def measured(theory_report_for_runs, paper68_10khz, paper69_10khz):
     """theory_report.measure_tape of both runs, as `fxtsmc theory --measure` prints them:
     {scenario: (summary, tape, extras)}."""
-    from fxtsmc_tools.theory_report import measure_tape
+    from fxtsmc_studies.theory_report import measure_tape
 
     runs = {}
     for tape in (paper68_10khz, paper69_10khz):
@@ -270,7 +265,7 @@ def test_measured_sliding_phase_rates():
     # 297.1, 323.9 /s on a 0.6 s paper68 run at 100 kHz (control = physics), windows
     # 0.1337–0.1492, 0.3126–0.3281, 0.2824–0.2945 s. `fxtsmc theory --measure` runs
     # theory_report.measure_sliding_rate with --rate-run-hz 100000 --rate-run-duration 0.6.
-    from fxtsmc_tools.theory_report import measure_sliding_rate
+    from fxtsmc_studies.theory_report import measure_sliding_rate
 
     summary, _ = measure_sliding_rate("paper68", Gains(), 100_000.0, 0.6)
     rates = [fit["rate_per_s"] for fit in summary["fits"]]
@@ -288,7 +283,7 @@ def test_measured_settling_against_the_bounds(measured, theory_json):
     # README: "T_s,max = 14.5 s against a measured 0.31 s (paper68) and 0.80 s (paper69) at 10 kHz";
     # docs/theory.md §5 table (10 kHz, physics 10 kHz): V ≤ 1 from 0.307 / 0.793 s, s settled
     # from 0.308 / 0.797 s, e settled from 0.309 / 0.787 s; "factor 18–47 to spare"; torque
-    # saturated on 2.3 % / 7.5 % of the samples; steady max|s_i| ≈ 0.02 rad/s, e ≈ 1.6e-5 rad.
+    # saturated on 2.3 % / 7.5 % of the samples; steady max|s_i| ≈ 0.02 rad/s, e ≈ 1.5e-5 rad.
     # The same functions as `fxtsmc theory --measure` (theory_report.measure_tape).
     table = {"paper68": ("0.307", "0.308", "0.309", "0.31", "2.3"),
              "paper69": ("0.793", "0.797", "0.787", "0.80", "7.5")}
@@ -300,7 +295,7 @@ def test_measured_settling_against_the_bounds(measured, theory_json):
         assert_printed(summary["s_settled_from_s"], readme, f"README reaching time {name}")
         assert_printed(100 * summary["torque_saturated_fraction"], saturated, f"{name} saturated %")
         assert round(summary["s_steady_max_rad_s"], 2) == 0.02
-        assert f"{summary['e_steady_max_rad']:.1e}" in ("1.6e-05", "1.5e-05")  # "≈ 1.6e-5 rad"
+        assert f"{summary['e_steady_max_rad']:.1e}" in ("1.6e-05", "1.5e-05")  # "≈ 1.5e-5 rad": 1.51e-5 / 1.54e-5
         assert summary["e_settled_from_s"] < 0.8  # README: "below 1e-3 rad within 0.8 s"
     t_s_max = theory_json["T_s_max"]
     factors = [t_s_max / measured[name][0]["s_settled_from_s"] for name in ("paper69", "paper68")]
@@ -340,14 +335,15 @@ README_SWEEP = ["--scenario", "paper68", "--monte-carlo", "200", "--seed", "0", 
 def test_monte_carlo_draws_reproduce_runs_csv(tmp_path):
     # README: `fxtsmc sweep --scenario paper68 --monte-carlo 200 --seed 0 --initial-error-deg 100
     # --control-rate 1000 --physics-rate 10000 --duration 10 --out docs/montecarlo`. Draws 0 and
-    # 101 (the worst case, "settles at 2.411 s"), through the sweep's own parser, build_sweep,
+    # 101 (the worst case, "settles at 2.398 s"), through the sweep's own parser, build_sweep,
     # run_spec and table_csv, give docs/montecarlo/runs.csv's header and rows byte for byte.
-    from fxtsmc_tools import sweep
-    from fxtsmc_tools.cli import _scenario_and_duration
+    from fxtsmc_studies import sweep
+    from fxtsmc_tools.commands.sweep import build_parser
+    from fxtsmc_tools.run_options import scenario_and_duration
 
-    parser = sweep.build_parser()
+    parser = build_parser()
     args = parser.parse_args([*README_SWEEP, "--out", str(tmp_path)])
-    scenario, duration = _scenario_and_duration(args, parser)
+    scenario, duration = scenario_and_duration(args, parser)
     specs = sweep.build_sweep(scenario, monte_carlo=args.monte_carlo, seed=args.seed,
                               initial_error_deg=args.initial_error_deg)
     settings = sweep.SweepSettings(scenario=scenario.name, control_rate_hz=args.control_rate,
@@ -358,7 +354,7 @@ def test_monte_carlo_draws_reproduce_runs_csv(tmp_path):
         header, row, end = sweep.table_csv([sweep.run_spec(settings, specs[j])]).encode().split(b"\n")
         assert header == committed[0] and end == b""
         assert row == committed[1 + j], f"draw {j}"
-    assert committed[102].split(b",")[-3:] == [b"2.411", b"True", b"False"]
+    assert committed[102].split(b",")[-3:] == [b"2.398", b"True", b"False"]
 
 
 def _committed_rows() -> list[dict]:
@@ -382,13 +378,13 @@ def _committed_rows() -> list[dict]:
 
 
 def test_monte_carlo_summary_claims():
-    # README "Sweeps": "all 200 settle ... and 191 by 2 s. The other 9 settle at 2.03–2.41 s; all
+    # README "Sweeps": "all 200 settle ... and 191 by 2 s. The other 9 settle at 2.005–2.40 s; all
     # have |e_1(0)| ≥ 80.9° and every |e_i(0)| ≥ 49.8°. The worst case is run 101, e(0) = [−94.3°,
-    # −68.5°, −86.6°], which settles at 2.411 s. The median settling time is 1.06 s. The median
-    # RMSE(e) over [2, 10] s is 4.2e-5, 1.1e-4 and 1.1e-4 rad; the worst is 2.5e-2 rad (joint 2,
+    # −68.5°, −86.6°], which settles at 2.398 s. The median settling time is 1.06 s. The median
+    # RMSE(e) over [2, 10] s is 4.2e-5, 1.1e-4 and 1.1e-4 rad; the worst is 2.4e-2 rad (joint 2,
     # run 101) ... Every run saturates the torque in [0, 0.1] s." From the committed runs.csv,
     # and summary.json equal to sweep.summarize of it.
-    from fxtsmc_tools import sweep
+    from fxtsmc_studies import sweep
 
     rows = _committed_rows()
     summary = json.loads((MONTE_CARLO_DIR / "summary.json").read_text())
@@ -399,20 +395,20 @@ def test_monte_carlo_summary_claims():
     assert summary["settled"] == 200 and summary["converged"] == 191
     late = [r for r in rows if not r["converged"]]
     assert len(late) == 9
-    assert_printed(min(r["settling_time_s"] for r in late), "2.03", "earliest late run")
-    assert_printed(max(r["settling_time_s"] for r in late), "2.41", "latest run")
+    assert_printed(min(r["settling_time_s"] for r in late), "2.005", "earliest late run")
+    assert_printed(max(r["settling_time_s"] for r in late), "2.40", "latest run")
     e0_deg = {r["index"]: np.degrees([r["e0_rad_1"], r["e0_rad_2"], r["e0_rad_3"]]) for r in rows}
     # "|e_1(0)| ≥ 80.9°": the smallest is 80.95° (run 89).
     assert 80.9 <= min(abs(e0_deg[r["index"]][0]) for r in late) < 81.0
     assert 49.8 <= min(np.min(np.abs(e0_deg[r["index"]])) for r in late) < 49.9  # 49.85° (run 105)
     worst = summary["worst_settling_time"]
-    assert worst == {"settling_time_s": 2.411, "index": 101}
+    assert worst == {"settling_time_s": 2.398, "index": 101}
     assert np.round(e0_deg[101], 1).tolist() == [-94.3, -68.5, -86.6]
     assert_printed(summary["median_settling_time_s"], "1.06", "median settling")
     for median, printed in zip(summary["median_rmse_e_rad"], ("4.2e-5", "1.1e-4", "1.1e-4")):
         assert f"{median:.1e}" == f"{float(printed):.1e}"
     worst_rmse = max(summary["worst_rmse_e_rad"], key=lambda entry: entry["rmse_rad"])
-    assert (worst_rmse["joint"], worst_rmse["index"], f"{worst_rmse['rmse_rad']:.1e}") == (2, 101, "2.5e-02")
+    assert (worst_rmse["joint"], worst_rmse["index"], f"{worst_rmse['rmse_rad']:.1e}") == (2, 101, "2.4e-02")
     for r in rows:  # the effort limits 1000, 800, 500 N·m in [0, 0.1] s
         assert (r["peak_tau_start_nm_1"], r["peak_tau_start_nm_2"], r["peak_tau_start_nm_3"]) == (1000.0, 800.0, 500.0)
     # The command that made them (summary.json records its settings).

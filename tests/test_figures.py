@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from fxtsmc_tools.figures import PlotSeries, write_figures
+from fxtsmc_studies.figures import PlotSeries, write_figures
 
 
 def _stream(series: PlotSeries, duration_s: float, rate_hz: float, batch: int = 997) -> int:
@@ -76,7 +76,7 @@ def paper68_figures(session_tapes):
     with the tape they were drawn from."""
     import matplotlib.pyplot as plt
 
-    from fxtsmc_tools.figures import build_figures
+    from fxtsmc_studies.figures import build_figures
 
     tape = session_tapes.get("paper68", 1000)
     series = PlotSeries(max_points=1000)

@@ -11,18 +11,19 @@ import numpy as np
 import pybullet as p
 import pytest
 import yaml
-from conftest import fresh_domain_id
+from helpers.domains import fresh_domain_id
 
 from fxtsmc_controller import theory
 from fxtsmc_controller.gains import Gains, theorem_violations
 from fxtsmc_controller.parameters import SPECS, gains_from_parameters
 from fxtsmc_controller.robot_gains import controller_config
 from fxtsmc_robots import iiwa7
-from fxtsmc_tools.closed_loop import run_closed_loop
+from fxtsmc_studies.closed_loop import run_closed_loop
 from fxtsmc_sim.reference import harmonic_clashes
 from fxtsmc_robots.robots import IIWA7_ROBOT, ROBOTS
 from fxtsmc_sim.scenarios import get_scenario
 from fxtsmc_robots.urdf_model import sample_urdf_property_bounds, urdf_joint_facts
+from helpers.cli import FXTSMC
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
 IIWA7 = get_scenario("iiwa7")
@@ -97,7 +98,7 @@ def test_every_robot_has_a_controller_config_that_meets_theorem_1():
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
 def test_the_params_file_is_one_the_controller_node_takes(robot):
-    """config/<file> (the controller's --params-file, the robots room's file that the in-process
+    """config/<file> (the controller's --params-file, fxtsmc_robots' file that the in-process
     loop reads too) sets only parameters of the node's table, floats as floats, and its gains
     pass the node's own check to the configuration's."""
     config = controller_config(robot)
@@ -133,16 +134,18 @@ def test_a_short_lockstep_bringup_records_the_in_process_floats(tmp_path):
     from std_msgs.msg import Float64MultiArray
 
     from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_tools.bag.storage import open_bag
-    from fxtsmc_tools.bringup import BringupPlan, run_bringup
+    from fxtsmc_bag.storage import open_bag
+    from fxtsmc_bringup.bringup import Outcome, run_bringup
+    from fxtsmc_bringup.plan import BringupPlan
 
     duration, control, physics = 0.3, 1000.0, 10000.0
     bag = tmp_path / "iiwa7"
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(fresh_domain_id()))
     plan = BringupPlan(scenario="iiwa7", mode="lockstep", duration_s=duration, control_rate_hz=control,
                        physics_rate_hz=physics, bag_dir=bag)
-    code, result = run_bringup(plan, env=env)
-    assert code == 0, result.get("error")
+    run = run_bringup(plan, env=env)
+    result = run.facts
+    assert run.outcome is Outcome.DONE, result.get("error")
     assert result["steps"] == 300 and result["bad_joint_states"] == 0 and result["bad_references"] == 0
     tape = run_closed_loop(scenario=IIWA7, control_rate_hz=control, physics_rate_hz=physics,
                            duration_s=duration)
@@ -180,9 +183,8 @@ def test_the_pybullet_bounds_agree_with_arm3s_analytic_model():
 def test_fxtsmc_robot_prints_the_iiwa_and_its_bounds():
     import json
     import subprocess
-    import sys
 
-    command = [sys.executable, "-m", "fxtsmc_tools.cli", "robot", "--robot", "iiwa7", "--samples", "50",
+    command = [*FXTSMC, "robot", "--robot", "iiwa7", "--samples", "50",
                "--json"]
     out = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

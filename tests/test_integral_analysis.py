@@ -63,13 +63,14 @@ def test_the_integral_is_advanced_once_per_state_reset_and_carried_bumpless():
         sampled_control_torque(q, q_dot, *ref[:2], Gains(), LIMIT, Switching("implicit_integral"), SurfaceIntegral(2))
 
 
-@pytest.mark.parametrize("scenario, settling", [("paper68", 0.364), ("paper69", 0.986)])
+@pytest.mark.parametrize("scenario, settling", [("paper68", 0.368), ("paper69", 0.986)])
 def test_it_removes_the_implicit_offset_at_1_khz_as_the_readme_prints(scenario, settling):
     """Smooth figures (no switching near s = 0): golden 1 %; the issue's targets held as well.
-    Settling at 15 ms: 1e-15 rad added to q(0) moved paper68's from 0.364 to 0.373 s."""
+    Settling at 15 ms: 1e-15 rad added to q(0) moved paper68's from 0.364 to 0.373 s (pinned,
+    2026-12-22: from 0.368 to 0.374 s)."""
     from fxtsmc_sim.metrics import tape_metrics
     from fxtsmc_sim.scenarios import get_scenario
-    from fxtsmc_tools.compare import chattering_index, run_law
+    from fxtsmc_studies.compare import chattering_index, run_law
 
     tape = run_law("fxtsmc", get_scenario(scenario), 1000.0, 10000.0, Switching("implicit_integral"))
     metrics = tape_metrics(tape)

@@ -8,7 +8,6 @@ nodes' other executor, rclpy's SingleThreadedExecutor (FXTSMC_EXECUTOR=single), 
 
 import json
 import subprocess
-import sys
 import time
 
 import pytest
@@ -18,9 +17,10 @@ from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from conftest import fresh_domain_id
+from helpers.domains import fresh_domain_id
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_msgs_py.loop_executor import LoopExecutor, watcher_executor
+from fxtsmc_node.loop_executor import LoopExecutor, watcher_executor
+from helpers.cli import FXTSMC
 
 TIMEOUT_S = 20.0
 
@@ -176,7 +176,7 @@ METRIC_KEYS = ("rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm
 
 
 def _fxtsmc(env, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", *args, "--scenario", "paper68",
+    return subprocess.run([*FXTSMC, *args, "--scenario", "paper68",
                            "--control-rate", SINGLE_RATE, "--physics-rate", SINGLE_RATE,
                            "--duration", "9.6", "--json"],
                           env=env, capture_output=True, text=True, timeout=600)

@@ -1,5 +1,5 @@
 """The parameters of the plant and the trajectory node: one table each (fxtsmc_sim.node_parameters,
-through fxtsmc_msgs_py.parameter_table, the mechanism the controller shares), every run-time set
+through fxtsmc_node.parameter_table, the mechanism the controller shares), every run-time set
 either applied or refused with a reason, read-only ones refused as read-only, and a bad
 parameter at start-up ending a node with one line on stderr and exit code 2.
 
@@ -11,7 +11,6 @@ the probe's own topics to see that an accepted set took effect. Waits are polls 
 """
 
 import math
-import os
 import signal
 import subprocess
 import time
@@ -27,19 +26,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, UInt32
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import spin_until
+from helpers.numbers import refusal
+from helpers.processes import RUN_TIMEOUT_S, killpg_quietly as os_killpg, run_node as _run_node, stop_node as _stop
+from helpers.ros2 import assert_param_refused as _assert_refused, ros2_param as _param
+from helpers.waiting import spin_until
 from fxtsmc_controller.parameters import PARAMETERS as CONTROLLER_PARAMETERS
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_msgs_py.parameter_table import ParameterSpec, check_value, check_values, descriptor
+from fxtsmc_node.parameter_table import ParameterSpec, check_value, check_values, descriptor
 from fxtsmc_sim.node_parameters import (
     PLANT_PARAMETERS, TRAJECTORY_PARAMETERS, mode_rule, plant_rates_rule, scenario_conflict,
 )
 from fxtsmc_sim.robot_source import source_problem
 from fxtsmc_sim.scenarios import SCENARIOS
 
-NODE_TIMEOUT = "30"  # s, --timeout of ros2param's verbs: how long each CLI process looks for the node
 DEADLINE_S = 120.0  # wall, bounds one wait for a failure only; a healthy one takes seconds
-RUN_TIMEOUT_S = 120.0  # wall, for a node refused at start-up (its imports take a few seconds)
 PLANT = "/fxtsmc_plant"
 TRAJECTORY = "/fxtsmc_trajectory"
 
@@ -53,18 +53,18 @@ def test_every_table_declares_each_name_once_and_its_defaults_pass_its_own_check
     assert all(isinstance(spec, ParameterSpec) and spec.description for spec in table)
     if table is not CONTROLLER_PARAMETERS:  # the controller's arrays are checked by Gains
         assert isinstance(check_values(table, {s.name: s.default for s in table}), dict)
-    for spec in table:  # a float default for a float (STYLE 3)
+    for spec in table:  # a float default for a float
         if spec.type == "double":
             assert isinstance(spec.default, float), spec.name
 
 
 def test_read_only_is_what_a_running_node_could_not_honour():
     plant_read_only = {s.name for s in PLANT_PARAMETERS if s.read_only}
-    assert plant_read_only == {"scenario", "urdf", "robot_description", "physics_rate_hz", "control_rate_hz", "mode",
-                               "duration_s", "clock_rate_hz", "min_subscribers", "autostart",
+    assert plant_read_only == {"scenario", "urdf", "robot_description", "robot_description_root", "physics_rate_hz", "control_rate_hz", "mode",
+                               "duration_s", "clock_rate_hz", "tf_rate_hz", "min_subscribers", "autostart",
                                "encoder_counts_per_rev", "coulomb_friction"}  # the plant's sensors and friction
     assert {s.name for s in TRAJECTORY_PARAMETERS if s.read_only} == {
-        "scenario", "urdf", "robot_description", "time_grid_hz", "control_rate_hz"}
+        "scenario", "urdf", "robot_description", "robot_description_root", "time_grid_hz", "control_rate_hz"}
 
 
 def test_with_a_urdf_the_scenario_reads_the_robots_name_and_takes_no_other():
@@ -73,6 +73,11 @@ def test_with_a_urdf_the_scenario_reads_the_robots_name_and_takes_no_other():
     assert source_problem("/a/panda.urdf", "<robot/>").startswith("urdf, robot_description: give the robot one way")
     assert source_problem("<robot/>", "").startswith("urdf: expected a URDF file's path")
     assert source_problem("", "/a/panda.urdf").startswith("robot_description: expected the URDF's XML text")
+    assert source_problem("", "<robot/>", "/") is None  # the folder of robot_description's meshes
+    assert source_problem("/a/panda.urdf", "", "/").startswith(
+        "robot_description_root: the folder robot_description's meshes resolve from, given without robot_description")
+    assert source_problem("", "<robot/>", "/no/such/folder") == \
+        "robot_description_root: /no/such/folder: no such folder"
     assert scenario_conflict("panda", "panda", "urdf") is None
     assert scenario_conflict("paper68", "panda", "urdf").startswith(
         "scenario: 'paper68' conflicts with urdf, whose robot 'panda' has its own scenario")
@@ -113,7 +118,7 @@ def test_descriptors_come_from_the_table():
 def test_bad_plant_values_are_refused_naming_the_parameter_and_the_rule(name, value, message):
     spec = {s.name: s for s in PLANT_PARAMETERS}[name]
     assert check_value(spec, value).startswith(message)
-    assert check_values(PLANT_PARAMETERS, {name: value}).startswith(message)
+    assert refusal(check_values, PLANT_PARAMETERS, {name: value}).startswith(message)
 
 
 def test_good_values_pass_and_come_out_as_the_node_uses_them():
@@ -131,14 +136,14 @@ def test_good_values_pass_and_come_out_as_the_node_uses_them():
 
 def test_cross_field_rules():
     assert plant_rates_rule(1000.0, 10000.0) == 10
-    assert plant_rates_rule(300.0, 1000.0).startswith("physics_rate_hz, control_rate_hz: ")
-    assert "whole multiple" in plant_rates_rule(300.0, 1000.0)
+    assert refusal(plant_rates_rule, 300.0, 1000.0).startswith("physics_rate_hz, control_rate_hz: ")
+    assert "whole multiple" in refusal(plant_rates_rule, 300.0, 1000.0)
     # The run-time parameters of the other stepping mode would do nothing: refused.
     assert mode_rule("watchdog_timeout_s", "free") is None and mode_rule("real_time_factor", "free") is None
     assert mode_rule("republish_timeout_s", "lockstep") is None and mode_rule("perturbation", "lockstep") is None
-    assert mode_rule("watchdog_timeout_s", "lockstep") == (
+    assert refusal(mode_rule, "watchdog_timeout_s", "lockstep") == (
         "watchdog_timeout_s: acts in free mode only, and this plant runs lockstep (mode is read-only)")
-    assert mode_rule("republish_timeout_s", "free").startswith("republish_timeout_s: acts in lockstep mode only")
+    assert refusal(mode_rule, "republish_timeout_s", "free").startswith("republish_timeout_s: acts in lockstep mode only")
     # The trajectory's point times: the plant's floats, step · (1/physics rate), as in-process.
     from fxtsmc_sim.trajectory_node import point_times
 
@@ -150,38 +155,6 @@ def test_cross_field_rules():
 
 # ------------------------------------------------------------------ processes
 
-def _ros2(env, *args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
-    return subprocess.run(["ros2", *args], env=env, capture_output=True, text=True, timeout=timeout)
-
-
-def _param(env, verb: str, *args: str) -> subprocess.CompletedProcess:
-    return _ros2(env, "param", verb, *args, "--timeout", NODE_TIMEOUT)
-
-
-def _run_node(env, package: str, executable: str, *parameters: str, stderr=subprocess.DEVNULL) -> subprocess.Popen:
-    args = ["ros2", "run", package, executable, "--ros-args"]
-    for parameter in parameters:
-        args += ["-p", parameter]
-    return subprocess.Popen(args, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=stderr, text=True)
-
-
-def _stop(process: subprocess.Popen) -> None:
-    try:
-        os_killpg(process.pid, signal.SIGINT)
-        process.wait(timeout=20)
-    except subprocess.TimeoutExpired:
-        os_killpg(process.pid, signal.SIGKILL)
-        process.wait()
-
-
-def os_killpg(pid: int, sig: int) -> None:
-    try:
-        os.killpg(pid, sig)
-    except ProcessLookupError:
-        pass
-
-
 def _set(node, executor, target: str, name: str, value):
     """One parameter through the standard SetParameters service: its SetParametersResult."""
     client = node.create_client(SetParameters, f"{target}/set_parameters")
@@ -190,15 +163,6 @@ def _set(node, executor, target: str, name: str, value):
     assert spin_until(executor, future.done), f"{target}/set_parameters did not answer"
     node.destroy_client(client)
     return future.result().results[0]
-
-
-def _assert_refused(env, node: str, name: str, value: str, reason: str) -> None:
-    """`ros2 param set` refuses with `reason`, and `ros2 param get` shows the value unchanged."""
-    before = _param(env, "get", node, name)
-    refused = _param(env, "set", node, name, value)
-    assert refused.returncode != 0 or "Setting parameter failed" in refused.stderr + refused.stdout
-    assert reason in refused.stderr + refused.stdout, refused
-    assert _param(env, "get", node, name).stdout == before.stdout
 
 
 @pytest.mark.parametrize("package, executable, parameter, line", [

@@ -1,4 +1,4 @@
-"""Stopping a node (fxtsmc_msgs_py.node_main): SIGINT or SIGTERM, once or twice, as launch and
+"""Stopping a node (fxtsmc_node.node_main): SIGINT or SIGTERM, once or twice, as launch and
 a terminal send them, ends each node quietly with exit code 0.
 
 Before issue 15, a SIGINT during shutdown under `ros2 launch` once ended in a KeyboardInterrupt
@@ -14,13 +14,13 @@ import time
 
 import pytest
 
-from conftest import spin_until
+from helpers.waiting import spin_until
 
 NODES = ("fxtsmc_plant", "fxtsmc_controller", "fxtsmc_trajectory")
-PROCESSES = {  # the nodes a process each, or composed in one (fxtsmc_tools.graph)
+PROCESSES = {  # the nodes a process each, or composed in one (fxtsmc_bringup.graph)
     "separate": {"fxtsmc_plant": "fxtsmc_sim.plant_node", "fxtsmc_controller": "fxtsmc_controller.controller_node",
                  "fxtsmc_trajectory": "fxtsmc_sim.trajectory_node"},
-    "composed": {"graph": "fxtsmc_tools.graph"},
+    "composed": {"graph": "fxtsmc_bringup.graph"},
 }
 DEADLINE_S = 60.0
 

@@ -17,7 +17,7 @@ READER = textwrap.dedent("""
     from rclpy.node import Node
     from std_msgs.msg import Float64MultiArray
     from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_msgs_py.dds_transport import init_rclpy
+    from fxtsmc_node.dds_transport import init_rclpy
     init_rclpy()
     node = Node("slow_reader")
     got = []
@@ -38,7 +38,7 @@ WRITER = textwrap.dedent("""
     from rclpy.node import Node
     from std_msgs.msg import Float64MultiArray
     from fxtsmc_msgs_py import interface as fx
-    from fxtsmc_msgs_py.dds_transport import init_rclpy
+    from fxtsmc_node.dds_transport import init_rclpy
     init_rclpy()
     node = Node("fast_writer")
     publisher = node.create_publisher(Float64MultiArray, "/fxtsmc_pacing", fx.PUBLISHER_QOS)

@@ -5,13 +5,14 @@ import math
 
 import numpy as np
 import pytest
+from helpers.numbers import refusal
 from rcl_interfaces.msg import ParameterType
 
 from fxtsmc_controller.gains import PAPER_GAINS, Gains
 from fxtsmc_controller.parameters import (
     GAIN_NAMES, PARAMETERS, SPECS, gains_from_parameters, joints_from_parameter, torque_limit_from_parameter,
 )
-from fxtsmc_msgs_py.parameter_table import descriptor
+from fxtsmc_node.parameter_table import descriptor
 
 
 def test_the_table_declares_every_gain_once_with_the_paper_defaults():
@@ -56,23 +57,22 @@ def test_a_valid_change_gives_new_gains_and_leaves_the_old_untouched():
     ],
 )
 def test_bad_changes_are_refused_naming_the_gain_and_rule(value, rule):
-    error = gains_from_parameters(Gains(), {"k_s": value})
-    assert isinstance(error, str) and error.startswith("k_s:") and rule in error
+    error = refusal(gains_from_parameters, Gains(), {"k_s": value})
+    assert error.startswith("k_s:") and rule in error
 
 
 def test_the_number_of_joints_cannot_change():
     changes = {name: [1.0, 1.0] for name in GAIN_NAMES if name != "k_poly"}
-    error = gains_from_parameters(Gains(), changes)
-    assert isinstance(error, str) and "one entry per joint (3" in error
+    assert "one entry per joint (3" in refusal(gains_from_parameters, Gains(), changes)
 
 
 def test_torque_limit_and_joints_checks():
     assert torque_limit_from_parameter([1000.0, 800.0, math.inf], 3).tolist() == [1000.0, 800.0, math.inf]
-    assert "one entry per joint" in torque_limit_from_parameter([1.0], 3)
-    assert "> 0" in torque_limit_from_parameter([0.0, 1.0, 1.0], 3)
-    assert "> 0" in torque_limit_from_parameter([math.nan, 1.0, 1.0], 3)
+    assert "one entry per joint" in refusal(torque_limit_from_parameter, [1.0], 3)
+    assert "> 0" in refusal(torque_limit_from_parameter, [0.0, 1.0, 1.0], 3)
+    assert "> 0" in refusal(torque_limit_from_parameter, [math.nan, 1.0, 1.0], 3)
     assert joints_from_parameter(["a", "b", "c"], 3) == ("a", "b", "c")
-    assert "distinct" in joints_from_parameter(["a", "a", "c"], 3)
+    assert "distinct" in refusal(joints_from_parameter, ["a", "a", "c"], 3)
     assert isinstance(torque_limit_from_parameter(np.ones(3), 3), np.ndarray)
 
 
@@ -107,6 +107,6 @@ def test_law_parameters_are_checked_with_the_reason():
                             ({"boundary_width": math.nan}, "boundary_width: must be a finite number > 0"),
                             ({"inertia_bound": "1"}, "inertia_bound: must be a list of real numbers"),
                             ({"switching": "implicit", "inertia_bound": [1.0]}, "inertia_bound: needs one entry")):
-        assert law_from_parameters(current, changes, 3).startswith(reason), changes
+        assert refusal(law_from_parameters, current, changes, 3).startswith(reason), changes
     # The bound's length matters only to the variant that uses it.
     assert law_from_parameters(current, {"inertia_bound": [1.0]}, 3)[1].inertia_bound.tolist() == [1.0]

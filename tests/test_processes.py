@@ -10,7 +10,9 @@ import textwrap
 import time
 from pathlib import Path
 
-from fxtsmc_tools.processes import ProcessGroup
+import pytest
+
+from fxtsmc_bringup.processes import ProcessGroup
 
 
 def _alive(pid: int) -> bool:
@@ -71,7 +73,7 @@ def test_children_die_with_a_killed_supervisor(tmp_path):
     pid_file = tmp_path / "pids"
     supervisor = textwrap.dedent(f"""
         import time
-        from fxtsmc_tools.processes import ProcessGroup
+        from fxtsmc_bringup.processes import ProcessGroup
         group = ProcessGroup()
         pids = [group.start(f"s{{i}}", ["sleep", "60"]).process.pid for i in range(2)]
         open({str(pid_file)!r}, "w").write(" ".join(map(str, pids)))
@@ -94,13 +96,14 @@ def test_two_test_processes_never_draw_the_same_ros_domain(monkeypatch, tmp_path
     test run on this machine) never gets one this one holds, even from the same base. Both draw
     five from a range of ten, with locks in a folder of this test's own (so that another run
     of this test at the same time is not a third party)."""
-    from conftest import fresh_domain_id
+    from helpers.domains import fresh_domain_id
 
     monkeypatch.setenv("FXTSMC_TEST_DOMAIN_LOCKS", str(tmp_path))
     monkeypatch.setenv("FXTSMC_TEST_DOMAINS", "220-229")
     monkeypatch.setenv("FXTSMC_TEST_DOMAIN_BASE", "0")
+    monkeypatch.delenv("PYTEST_XDIST_WORKER", raising=False)  # the whole range, not a worker's share
     mine = {fresh_domain_id() for _ in range(5)}
-    script = ("import sys; sys.path.insert(0, %r); from conftest import fresh_domain_id; "
+    script = ("import sys; sys.path.insert(0, %r); from helpers.domains import fresh_domain_id; "
               "print(sorted({fresh_domain_id() for _ in range(5)}))" % str(Path(__file__).parent))
     other = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=dict(os.environ),
                            timeout=60)
@@ -108,3 +111,22 @@ def test_two_test_processes_never_draw_the_same_ros_domain(monkeypatch, tmp_path
     theirs = set(ast.literal_eval(other.stdout.strip()))
     assert len(mine) == len(theirs) == 5 and not mine & theirs, (mine, theirs)
     assert mine | theirs == set(range(220, 230))
+
+
+def test_the_workers_of_one_run_draw_from_disjoint_shares_of_the_range(monkeypatch):
+    """Under pytest-xdist each worker draws from its own share of FXTSMC_TEST_DOMAINS: the shares
+    are disjoint and cover the range, and a range too small for the workers is a clear error."""
+    from helpers.domains import domains_of_this_process, worker_share
+
+    shares = [worker_share(range(191, 216), k, 2) for k in range(2)]
+    assert [(s.start, s.stop) for s in shares] == [(191, 203), (203, 216)]
+    thirds = [set(worker_share(range(1, 102), k, 3)) for k in range(3)]
+    assert set().union(*thirds) == set(range(1, 102)) and sum(map(len, thirds)) == 101
+    monkeypatch.setenv("FXTSMC_TEST_DOMAINS", "191-215")
+    monkeypatch.setenv("PYTEST_XDIST_WORKER", "gw1")
+    monkeypatch.setenv("PYTEST_XDIST_WORKER_COUNT", "2")
+    assert domains_of_this_process() == range(203, 216)
+    monkeypatch.setenv("PYTEST_XDIST_WORKER_COUNT", "30")
+    with pytest.raises(RuntimeError, match="30 test workers cannot share the 25 ROS domains 191-215"):
+        domains_of_this_process()
+

@@ -6,7 +6,6 @@ the scenario from what the bag folder says (parameters.yaml), never from the fol
 
 import json
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,8 +13,9 @@ import yaml
 from rclpy.serialization import serialize_message
 
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_tools import report
-from fxtsmc_tools.bag.storage import BagWriter, TopicInfo
+from fxtsmc_tools.commands import report
+from fxtsmc_bag.storage import BagWriter, TopicInfo
+from helpers.cli import FXTSMC
 
 RATE_HZ = 100  # diagnostics per second: 1001 over 0..10 s cover every metric window
 METRIC_KEYS = ("rmse_position_rad", "rmse_velocity_rad_s", "peak_torque_start_nm", "peak_torque_steady_nm",
@@ -100,7 +100,7 @@ def test_an_old_layout_bag_reads_with_the_laws_name(old_bag, new_bag, capsys):
 
 def test_the_old_layout_through_the_fxtsmc_command(old_bag):
     """`fxtsmc report BAG` as a user runs it, on the old-layout fixture."""
-    result = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "report", old_bag], capture_output=True,
+    result = subprocess.run([*FXTSMC, "report", old_bag], capture_output=True,
                             text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert "law ntsm (switching implicit)" in result.stdout.splitlines()[0]
@@ -142,3 +142,69 @@ def test_a_bag_whose_law_block_is_neither_is_a_clear_error(tmp_path, capsys):
     bag = write_bag(tmp_path / "bad", [old_layout_message(k, 9, 0) for k in range(10 * RATE_HZ + 1)])
     code, out, err = run_report(capsys, bag)
     assert code == 2 and err.startswith("fxtsmc report: error:") and "neither a name" in err
+
+
+def write_run_bag(folder, steps: int) -> tuple[str, list]:
+    """A bag of `steps` answered states: each joint state at t_k, then the diagnostics answering it
+    (as the graph records them); plus a state no diagnostics answers (the horizon's). The states."""
+    from sensor_msgs.msg import JointState
+
+    writer = BagWriter(str(folder))
+    writer.add_topic(TopicInfo(name=fx.TOPIC_JOINT_STATES, type="sensor_msgs/msg/JointState"))
+    writer.add_topic(TopicInfo(name=fx.TOPIC_DIAGNOSTICS, type="std_msgs/msg/Float64MultiArray"))
+    states = []
+    for k in range(steps + 1):
+        numbers = _numbers(k)
+        state = JointState(name=["joint1", "joint2", "joint3"], position=list(0.3 * np.cos([k, 2 * k, 3 * k])))
+        state.header.stamp = fx.stamp_from_ns(fx.time_to_ns(numbers["t"]))
+        writer.write(fx.TOPIC_JOINT_STATES, serialize_message(state), log_time_ns=1_000_000_000 + k * 10_000_000)
+        states.append(np.array(state.position))
+        if k < steps:
+            msg = fx.diagnostics_msg(**numbers, law="fxtsmc", switching="explicit", **_counters(k))
+            writer.write(fx.TOPIC_DIAGNOSTICS, serialize_message(msg), log_time_ns=1_000_000_000 + k * 10_000_000 + 1)
+    writer.close()
+    return str(folder), states
+
+
+@pytest.mark.parametrize("export_format", ["csv", "npz"])
+def test_export_writes_every_answered_state_s_signals(tmp_path, capsys, export_format):
+    bag, states = write_run_bag(tmp_path / "run", 50)
+    out = tmp_path / f"signals.{export_format}"
+    code, printed, err = run_report(capsys, bag, "--export", export_format, "--export-to", str(out))
+    assert code == 0, err
+    assert printed == f"fxtsmc report: 50 rows of {bag} written to {out}\n"
+    if export_format == "csv":
+        table = np.genfromtxt(out, delimiter=",", names=True)
+        header = out.read_text().splitlines()[0].split(",")
+        assert header[:4] == ["t", "q_joint1", "q_joint2", "q_joint3"] and header[-1] == "k" and len(header) == 20
+        t, q, e, k = table["t"], np.column_stack([table[f"q_joint{i}"] for i in (1, 2, 3)]), \
+            np.column_stack([table[f"e_joint{i}"] for i in (1, 2, 3)]), table["k"]
+        q_d = np.column_stack([table[f"q_d_joint{i}"] for i in (1, 2, 3)])
+        tau = np.column_stack([table[f"tau_joint{i}"] for i in (1, 2, 3)])
+    else:
+        data = np.load(out)
+        assert list(data["joints"]) == ["joint1", "joint2", "joint3"]
+        t, q, e, k, q_d, tau = (data[name] for name in ("t", "q", "e", "k", "q_d", "tau"))
+    expected = [_numbers(i) for i in range(50)]
+    np.testing.assert_array_equal(t, [x["t"] for x in expected])  # repr in the CSV: floats exact
+    np.testing.assert_array_equal(e, [x["e"] for x in expected])
+    np.testing.assert_array_equal(tau, [x["tau"] for x in expected])
+    np.testing.assert_array_equal(k, np.ones(50))
+    np.testing.assert_array_equal(q, states[:50])  # the state with the answered stamp, not the horizon's
+    np.testing.assert_array_equal(q_d, np.array(states[:50]) - e)
+
+
+def test_export_of_a_bag_without_diagnostics_or_without_states(tmp_path, capsys):
+    empty = BagWriter(str(tmp_path / "empty"))
+    empty.add_topic(TopicInfo(name=fx.TOPIC_JOINT_STATES, type="sensor_msgs/msg/JointState"))
+    empty.close()
+    code, _, err = run_report(capsys, str(tmp_path / "empty"), "--export", "csv", "--export-to", str(tmp_path / "x.csv"))
+    assert code == 2 and "has no messages on /fxtsmc_controller/diagnostics" in err
+    bag = write_bag(tmp_path / "diagnostics_only", [fx.diagnostics_msg(**_numbers(i), law="fxtsmc", switching="explicit",
+                                                                      **_counters(i)) for i in range(3)])
+    code, _, err = run_report(capsys, bag, "--export", "npz", "--export-to", str(tmp_path / "x.npz"))
+    assert code == 0, err
+    assert np.isnan(np.load(tmp_path / "x.npz")["q"]).all()  # no state recorded: q unknown, said as NaN
+    with pytest.raises(SystemExit):
+        report.main([bag, "--export-to", "x.csv"])  # --export-to alone: a usage error
+    assert "--export-to needs --export" in capsys.readouterr().err

@@ -97,13 +97,13 @@ def test_ros2_run_controller_and_tune_it_with_ros2_param(ros_env):
     try:
         get = _wait_for_parameter(ros_env, "/fxtsmc_controller", "k_s")
         assert get.returncode == 0, get.stderr
-        assert get.stdout.strip() == "Double values are: array('d', [200.0, 100.0, 35.0])"
+        assert get.stdout.strip() == "Double values are: [200.0, 100.0, 35.0]"
         accepted = _param(ros_env, "set", "/fxtsmc_controller", "k_s", "[300.0, 100.0, 35.0]")
         assert accepted.stdout.strip() == "Set parameter successful"
         refused = _param(ros_env, "set", "/fxtsmc_controller", "k_s", "[-1.0, 100.0, 35.0]")
         assert "Setting parameter failed: k_s:" in refused.stderr and ">= 0" in refused.stderr
         after = _param(ros_env, "get", "/fxtsmc_controller", "k_s")
-        assert after.stdout.strip() == "Double values are: array('d', [300.0, 100.0, 35.0])"  # unchanged
+        assert after.stdout.strip() == "Double values are: [300.0, 100.0, 35.0]"  # unchanged
         read_only = _param(ros_env, "set", "/fxtsmc_controller", "joints", "[a, b, c]")
         assert "Setting parameter failed" in read_only.stderr
     finally:

@@ -1,6 +1,7 @@
-"""The wheel-only `ros2` verbs (fxtsmc_tools.ros2cli): pure helpers first, then real processes
-over real DDS against tests/ros2cli_demo_node.py. Expected strings are ros2cli's own (ros2param,
-ros2topic, ros2node, ros2run verbs and their launch tests)."""
+"""The wheel-only `ros2` verbs (fxtsmc_ros2cli): pure helpers first, then real processes
+over real DDS against tests/ros2cli_demo_node.py: what varies from run to run (the /demo count,
+`topic hz --duration`, an fxtsmc extension) and `ros2 run` of a package of our own. What Jazzy's
+ros2cli prints for each verb is compared in tests/test_ros2cli_jazzy.py, against its recording."""
 
 import os
 import re
@@ -11,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import terminate
-from fxtsmc_tools.ros2cli.param import parameters_from_file
-from fxtsmc_tools.ros2cli.topic import RateMeter, message_to_csv, message_to_yaml
+from helpers.processes import terminate
+from fxtsmc_ros2cli.param import parameters_from_file
+from fxtsmc_ros2cli.topic import RateMeter, message_to_csv, message_to_yaml
 
 DEMO_NODE = Path(__file__).with_name("ros2cli_demo_node.py")
 CLI_TIMEOUT_S = 60.0  # per CLI process; discovery alone can take up to Fast DDS's 3 s announcement period
@@ -22,7 +23,7 @@ STARTUP_DEADLINE_S = 120.0  # wall; bounds a demo node that never comes up (a he
 
 
 def ros2(env: dict, *args: str, timeout: float = CLI_TIMEOUT_S) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.ros2cli", *args], env=env,
+    return subprocess.run([sys.executable, "-m", "fxtsmc_ros2cli", *args], env=env,
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -103,59 +104,6 @@ def test_rate_meter_reports_once_per_second_of_messages():
 
 
 # --- real processes, real DDS ---------------------------------------------------------------
-
-def test_param_verbs_against_a_live_node(demo_node, tmp_path):
-    env = demo_node
-    result = param(env, "set", "/demo_node", "gains", "[1.0, 2.0]")
-    assert (result.returncode, result.stdout) == (0, "Set parameter successful\n")
-
-    result = param(env, "get", "/demo_node", "gains")
-    assert (result.returncode, result.stdout) == (0, "Double values are: array('d', [1.0, 2.0])\n")
-    assert param(env, "get", "demo_node", "count", "--hide-type").stdout == "3\n"
-
-    # Refused by the node's on-set callback: reason on stderr, exit 0 (ros2param's set).
-    result = param(env, "set", "/demo_node", "gains", "[-1.0, 2.0]")
-    assert (result.returncode, result.stderr) == (0, "Setting parameter failed: gains must be non-negative\n")
-    result = param(env, "set", "/demo_node", "robot_name", "other")
-    assert "Setting parameter failed: Trying to set a read-only parameter: robot_name." in result.stderr
-    result = param(env, "set", "/demo_node", "gains", "[1, 2]")  # YAML ints: an integer array
-    assert "Setting parameter failed: Wrong parameter type" in result.stderr
-
-    result = param(env, "list", "/demo_node", "--param-type")
-    assert result.returncode == 0
-    assert "  gains (type: double array)\n" in result.stdout
-    assert "  robot_name (type: string)\n" in result.stdout
-
-    result = param(env, "describe", "/demo_node", "gains", "robot_name")
-    assert result.stdout == (
-        "Parameter name: gains\n  Type: double array\n  Description: demo gains\n  Constraints:\n"
-        "    Min value: 0.0\n    Max value: 1000.0\n"
-        "Parameter name: robot_name\n  Type: string\n  Constraints:\n    Read only: true\n"
-    )
-
-    result = param(env, "dump", "/demo_node")
-    assert result.returncode == 0
-    assert result.stdout.startswith("/demo_node:\n  ros__parameters:\n    count: 3\n    gains:\n    - 1.0\n    - 2.0\n")
-    dump = tmp_path / "demo_node.yaml"
-    dump.write_text(result.stdout)
-
-    assert param(env, "set", "/demo_node", "gains", "[5.0]", "count", "8").returncode == 0
-    result = param(env, "load", "/demo_node", str(dump))
-    assert result.returncode == 0
-    assert "Set parameter gains successful\n" in result.stdout
-    assert "Set parameter count successful\n" in result.stdout
-    assert "Set parameter robot_name failed: Trying to set a read-only parameter" in result.stderr
-    assert param(env, "get", "/demo_node", "gains").stdout == "Double values are: array('d', [1.0, 2.0])\n"
-    assert param(env, "get", "/demo_node", "count").stdout == "Integer value is: 3\n"
-
-    wildcard = tmp_path / "wildcard.yaml"
-    wildcard.write_text("/**:\n  ros__parameters:\n    count: 11\n")
-    assert param(env, "load", "/demo_node", str(wildcard), "--use-wildcard").returncode == 0
-    assert param(env, "get", "/demo_node", "count").stdout == "Integer value is: 11\n"
-
-    result = param(env, "get", "/demo_node", "no_such_parameter")
-    assert (result.returncode, result.stderr) == (1, "Parameter not set\n")
-
 
 def test_graph_and_topic_verbs_against_a_live_node(demo_node):
     env = demo_node

@@ -111,7 +111,7 @@ def test_the_default_inertia_bound_is_conservative_for_arm3():
 def test_implicit_removes_the_chattering_in_the_closed_loop():
     """paper68 at 1 kHz for 3 s: both converge; the implicit torque's total variation on
     [2, 3] s is a thousandth of the explicit one's."""
-    from fxtsmc_tools.closed_loop import run_closed_loop
+    from fxtsmc_studies.closed_loop import run_closed_loop
     from fxtsmc_sim.scenarios import get_scenario
 
     scenario = get_scenario("paper68")

@@ -11,11 +11,11 @@ recursion.
 import json
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.numbers import refusal
 
 from fxtsmc_controller.parameters import velocity_from_parameters
 from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS
@@ -23,6 +23,7 @@ from fxtsmc_controller.velocity_estimate import FilteredDifference, velocity_cho
 from fxtsmc_robots.arm3 import ARM3, Arm3Model
 from fxtsmc_robots.robots import ROBOTS
 from fxtsmc_sim.plant import PyBulletPlant, coulomb_friction_per_joint, encoder_resolution, quantised
+from helpers.cli import FXTSMC
 
 ARM3_ROBOT = ROBOTS["arm3"]
 COUNTS = 2**20  # the issue's encoder
@@ -195,11 +196,11 @@ def test_velocity_parameters_checked_by_their_rows():
         "measured", 900.0)  # the cutoff matters only for filtered_difference
     assert velocity_from_parameters({"velocity_source": "filtered_difference", "velocity_filter_hz": 100}, H_S) == (
         "filtered_difference", 100.0)
-    assert velocity_from_parameters({"velocity_source": "tacho", "velocity_filter_hz": 100.0}, H_S).startswith(
+    assert refusal(velocity_from_parameters, {"velocity_source": "tacho", "velocity_filter_hz": 100.0}, H_S).startswith(
         "velocity_source: must be one of measured, filtered_difference")
-    assert velocity_from_parameters({"velocity_source": "measured", "velocity_filter_hz": "x"}, H_S).startswith(
+    assert refusal(velocity_from_parameters, {"velocity_source": "measured", "velocity_filter_hz": "x"}, H_S).startswith(
         "velocity_filter_hz: must be a real number")
-    assert velocity_choice("filtered_difference", 600.0, H_S).startswith("velocity_filter_hz:")
+    assert refusal(velocity_choice, "filtered_difference", 600.0, H_S).startswith("velocity_filter_hz:")
 
 
 # ------------------------------------------------------------------ the CLI's refusals
@@ -214,7 +215,7 @@ def test_velocity_parameters_checked_by_their_rows():
     (["--continuous", "--encoder-counts", "8"], "--continuous integrates the analytic model with the exact state"),
 ])
 def test_bad_sensing_options_are_one_line_and_exit_2(arguments, message):
-    run = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", "paper68", *arguments],
+    run = subprocess.run([*FXTSMC, "simulate", "--scenario", "paper68", *arguments],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 2
     last = run.stderr.strip().splitlines()[-1]
@@ -224,7 +225,7 @@ def test_bad_sensing_options_are_one_line_and_exit_2(arguments, message):
 def test_bringup_gives_the_nodes_the_sensing_parameters_only_when_asked():
     """fxtsmc bringup's plan: the plant's encoder and friction, the controller's velocity source;
     without them the nodes get what they always got (the launch files' check stays as it was)."""
-    from fxtsmc_tools.bringup import BringupPlan, node_parameters
+    from fxtsmc_bringup.plan import BringupPlan, node_parameters
 
     plain = dict(scenario="paper68", mode="lockstep", duration_s=10.0, control_rate_hz=1000.0,
                  physics_rate_hz=10000.0, bag_dir=None)
@@ -242,7 +243,7 @@ def test_bringup_gives_the_nodes_the_sensing_parameters_only_when_asked():
 def test_simulate_with_sensing_reports_it_and_defaults_the_cutoff():
     """--velocity-estimate filtered_difference alone takes the controller's default cutoff, and
     --json says what sensing ran (paper68 in process, 10 s: the shortest run simulate takes)."""
-    run = subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "simulate", "--scenario", "paper68", "--json",
+    run = subprocess.run([*FXTSMC, "simulate", "--scenario", "paper68", "--json",
                           "--encoder-counts", str(COUNTS), "--coulomb-friction", "2.5",
                           "--velocity-estimate", "filtered_difference", "--switching", "implicit"],
                          capture_output=True, text=True, timeout=300)

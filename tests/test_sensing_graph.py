@@ -12,8 +12,8 @@ reset (a new epoch) resets the estimate: an estimate kept across it would refuse
 import numpy as np
 
 from fxtsmc_sim.scenarios import get_scenario
-from fxtsmc_tools.closed_loop import run_closed_loop
-from test_graph_lockstep import RATE_HZ, lockstep_run, recorded_arrays
+from fxtsmc_studies.closed_loop import run_closed_loop
+from helpers.graph import RATE_HZ, lockstep_run, recorded_arrays
 
 CONTROL_HZ, PHYSICS_HZ = RATE_HZ, 10000.0  # the study's rates (lockstep_run's control rate)
 DURATION_S = 0.3  # 300 control steps, out of the initial error's transient (friction acts throughout)
@@ -50,7 +50,8 @@ def test_lockstep_graph_with_encoder_friction_and_filtered_differences_is_the_in
 def test_a_control_period_that_would_put_the_filter_above_nyquist_is_refused_at_run_time(ros_env):
     """With filtered_difference at 250 Hz, control_period_s 2 ms (Nyquist 250 Hz) is refused with
     the reason, 1.5 ms (333 Hz) accepted; the cutoff itself is read-only."""
-    from test_node_parameters import _assert_refused, _param, _run_node, _stop
+    from helpers.processes import run_node as _run_node, stop_node as _stop
+    from helpers.ros2 import assert_param_refused as _assert_refused, ros2_param as _param
 
     run = _run_node(ros_env, "fxtsmc_controller", "controller", "velocity_source:=filtered_difference",
                     "velocity_filter_hz:=250.0")
@@ -71,7 +72,7 @@ def test_a_velocity_filter_at_or_above_nyquist_ends_the_controller_in_one_line(r
     import signal
     import subprocess
 
-    from test_node_parameters import RUN_TIMEOUT_S, _run_node, os_killpg
+    from helpers.processes import RUN_TIMEOUT_S, killpg_quietly as os_killpg, run_node as _run_node
 
     run = _run_node(ros_env, "fxtsmc_controller", "controller", "velocity_source:=filtered_difference",
                     "velocity_filter_hz:=600.0", stderr=subprocess.PIPE)

@@ -1,6 +1,6 @@
-"""Golden checks of docs/sensing.md (STYLE 13): its paper68 table, every row, and the implicit rows
+"""Golden checks of docs/sensing.md: its paper68 table, every row, and the implicit rows
 of its paper69 table, recomputed through the function behind `fxtsmc compare --scenario S
---sensing --control-rate 1000 --physics-rate 10000` (fxtsmc_tools.sensing_study.sensing_study;
+--sensing --control-rate 1000 --physics-rate 10000` (fxtsmc_studies.sensing_study.sensing_study;
 about 30 s for paper68 and 10 s for paper69's implicit rows on this machine). The variants are the
 table's rows: a variant added to SWITCHING_VARIANTS joins the command, not this test.
 
@@ -24,7 +24,8 @@ How the tolerances were chosen, as tests/test_readme_numbers.py chooses them (me
 - implicit_integral (its rows added with the variant; the same rerun): ideal and friction moved by
   at most 1.1e-7 relative (RMSE, chattering), held to the printed digits; the rows with the encoder
   by up to 2.7 % (RMSE) and 1.0 % (chattering), held at INTEGRAL_QUANTISED_RTOL = 10 % and 5 %; its
-  settling times moved by up to 9 ms (the ideal row: 0.364 → 0.373 s), held at 15 ms.
+  settling times moved by up to 9 ms (the ideal row: 0.364 → 0.373 s; pinned, 2026-12-22:
+  0.368 → 0.374 s), held at 15 ms.
 """
 
 import math
@@ -32,10 +33,10 @@ import re
 from pathlib import Path
 
 import pytest
-from conftest import assert_printed
+from helpers.numbers import assert_printed
 
 from fxtsmc_sim.scenarios import get_scenario
-from fxtsmc_tools.sensing_study import sensing_study
+from fxtsmc_studies.sensing_study import sensing_study
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "sensing.md"
 SMOOTH = {("boundary_layer", "ideal"), ("boundary_layer", "friction"), ("implicit", "ideal"), ("implicit", "friction")}

@@ -19,14 +19,14 @@ from std_msgs.msg import Float64MultiArray, UInt32
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import spin_until
+from helpers.waiting import spin_until
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
 from fxtsmc_sim.scenarios import get_scenario
-from fxtsmc_tools.closed_loop import run_closed_loop
-from test_graph_lockstep import (
+from fxtsmc_studies.closed_loop import run_closed_loop
+from helpers.graph import (
     DEADLINE_S, EPOCH_HEARD, JOINTS, PAPER_YAML, REFERENCE, TIMEOUT_S, WARM_UP_NS, ControllerDriver, announce_epoch,
     call, past_the_warning_throttle, set_parameter, start, stop, wait_for_log, warm_up,
 )

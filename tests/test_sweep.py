@@ -11,19 +11,14 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import terminate
+from helpers.processes import terminate
 from fxtsmc_sim.scenarios import get_scenario
-from fxtsmc_tools.sweep import RunSpec, SweepError, SweepSettings, build_sweep, parse_grid, run_spec
+from fxtsmc_studies.sweep import RunSpec, SweepError, SweepSettings, build_sweep, parse_grid, run_spec
+from helpers.cli import fxtsmc
 
 PAPER68 = get_scenario("paper68")
 # Small runs: 9.6 s is the shortest horizon the metric windows allow (Figure 5's [9.5, 9.6] s).
 FAST = ["--control-rate", "1000", "--physics-rate", "1000", "--duration", "9.6", "--no-progress"]
-
-
-def fxtsmc(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", *args], capture_output=True, text=True,
-                          env=env, timeout=600)
 
 
 # --- run specs ------------------------------------------------------------------------------------
@@ -89,7 +84,7 @@ def test_bad_sweeps_are_clear_errors(call, message):
 
 def test_one_run_is_the_closed_loop_with_its_initial_error_and_gains():
     from fxtsmc_controller.gains import Gains
-    from fxtsmc_tools.closed_loop import run_closed_loop
+    from fxtsmc_studies.closed_loop import run_closed_loop
     from fxtsmc_sim.metrics import tape_metrics
 
     settings = SweepSettings("paper68", 1000.0, 1000.0, 9.6)

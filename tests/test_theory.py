@@ -1,5 +1,5 @@
 """The theory of Theorem 1 (fxtsmc_controller.theory) against hand-derived values, and
-`fxtsmc theory` (fxtsmc_tools.theory_report) as a user runs it."""
+`fxtsmc theory` (fxtsmc_studies.theory_report) as a user runs it."""
 
 import json
 import math
@@ -244,7 +244,7 @@ def test_report_lists_every_quantity_with_an_equation():
 
 
 def test_fit_decay_rate_on_a_synthetic_sliding_phase():
-    from fxtsmc_tools.theory_report import fit_decay_rate, settled_from
+    from fxtsmc_studies.theory_report import fit_decay_rate, settled_from
 
     t = np.arange(0, 0.2, 1e-5)
     rng = np.random.default_rng(0)
@@ -257,7 +257,7 @@ def test_fit_decay_rate_on_a_synthetic_sliding_phase():
 
 
 def test_short_closed_loop_meets_the_bounds():
-    from fxtsmc_tools.theory_report import arm_inputs, measure_scenario
+    from fxtsmc_studies.theory_report import arm_inputs, measure_scenario
 
     robot, _, reference, delta = arm_inputs(20000, 0.05)
     report = theory.theory_report(Gains(), robot, reference, delta)
@@ -272,7 +272,7 @@ def test_short_closed_loop_meets_the_bounds():
 
 
 def theory_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.theory_report", "--samples", "20000", *args],
+    return subprocess.run([sys.executable, "-m", "fxtsmc_tools.cli", "theory", "--samples", "20000", *args],
                           capture_output=True, text=True, env=dict(os.environ), timeout=120)
 
 

@@ -13,11 +13,11 @@ import numpy as np
 import pybullet_data
 import pytest
 
-from fxtsmc_tools.cli import EXIT_USAGE
-from fxtsmc_tools.closed_loop import run_closed_loop
+from fxtsmc_tools.arguments import EXIT_USAGE
+from fxtsmc_studies.closed_loop import run_closed_loop
 from fxtsmc_sim.metrics import tape_metrics
 from fxtsmc_sim.robot_source import scenario_of
-from test_cli_errors import FXTSMC, assert_one_line, run
+from helpers.cli import FXTSMC, assert_one_line, run_in_session as run
 
 PANDA_URDF = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
 PANDA_GAINS = Path(__file__).with_name("panda_test_gains.yaml")  # not tuned: see its comment

@@ -23,10 +23,11 @@ from rcl_interfaces.srv import GetParameters
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from conftest import fresh_domain_id, spin_until
+from helpers.domains import fresh_domain_id
+from helpers.waiting import spin_until
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_sim.robot_source import scenario_of
-from fxtsmc_tools.closed_loop import run_closed_loop
+from fxtsmc_studies.closed_loop import run_closed_loop
 
 PANDA_URDF = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
 PANDA_GAINS = Path(__file__).with_name("panda_test_gains.yaml")  # equality needs no good gains
@@ -42,16 +43,18 @@ def test_the_lockstep_graph_of_a_urdf_robot_records_the_in_process_floats(tmp_pa
     URDF's, and the bag's parameters say which robot ran and from which file."""
     from rclpy.serialization import deserialize_message
 
-    from fxtsmc_tools.bag.storage import open_bag
-    from fxtsmc_tools.bringup import BringupPlan, run_bringup
+    from fxtsmc_bag.storage import open_bag
+    from fxtsmc_bringup.bringup import Outcome, run_bringup
+    from fxtsmc_bringup.plan import BringupPlan
 
     duration, rate = 0.3, 1000.0
     bag = tmp_path / "panda"
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(fresh_domain_id()))
     plan = BringupPlan(scenario=PANDA.name, mode="lockstep", duration_s=duration, control_rate_hz=rate,
                        physics_rate_hz=rate, bag_dir=bag, composed=False, urdf=PANDA_URDF, params_file=PANDA_GAINS)
-    code, result = run_bringup(plan, env=env)
-    assert code == 0, result.get("error")
+    run = run_bringup(plan, env=env)
+    result = run.facts
+    assert run.outcome is Outcome.DONE, result.get("error")
     assert result["steps"] == 300 and result["bad_joint_states"] == 0 and result["bad_references"] == 0
     assert (result["robot"], result["urdf"], result["params_file"]) == ("panda", str(PANDA_URDF), str(PANDA_GAINS))
     tape = run_closed_loop(scenario=PANDA, control_rate_hz=rate, physics_rate_hz=rate, duration_s=duration)
@@ -119,8 +122,11 @@ def test_the_plant_takes_the_urdf_text_as_robot_description_as_it_takes_the_file
                                "--params-file", str(params))
     # On the command line (`-p robot_description:="$(cat FILE)"`) rcl reads the text as YAML, which
     # folds it into one line; robot_from_urdf's copy puts an element on each line again for PyBullet.
-    from_argument = _plant_state_0(node, executor, ros_env, PANDA_URDF.parent, tmp_path / "from_argument.log",
-                                   "-p", f"robot_description:={PANDA_URDF.read_text()}", "-p", "min_subscribers:=1")
+    # Here from another folder (the README's command, from the repository root), the meshes' folder
+    # given as robot_description_root.
+    from_argument = _plant_state_0(node, executor, ros_env, tmp_path, tmp_path / "from_argument.log",
+                                   "-p", f"robot_description:={PANDA_URDF.read_text()}",
+                                   "-p", f"robot_description_root:={PANDA_URDF.parent}", "-p", "min_subscribers:=1")
     from_file = _plant_state_0(node, executor, ros_env, tmp_path, tmp_path / "from_file.log",
                                "-p", f"urdf:={PANDA_URDF}", "-p", "min_subscribers:=1")
     assert from_text == from_file and from_argument == from_file
@@ -150,15 +156,22 @@ def _bad_urdf(tmp_path: Path) -> Path:
     ("trajectory", ["urdf:=BROKEN"], "fxtsmc_trajectory: parameter refused: urdf: BROKEN: does not parse as XML"),
     ("plant", ["robot_description:=<robot name='empty'/>"],
      "fxtsmc_plant: parameter refused: robot_description: no movable joint to control"),
+    ("plant", ["robot_description:=PANDA_TEXT"],  # run in tmp_path: no meshes/ there
+     "fxtsmc_plant: parameter refused: robot_description: mesh 'package://meshes/collision/link0.obj' does not "
+     "resolve (looked for TMP/meshes/collision/link0.obj; no package 'meshes' in the ament index); give "
+     "robot_description_root, the folder its meshes are relative to"),
+    ("trajectory", ["robot_description:=PANDA_TEXT", "robot_description_root:=/no/such/folder"],
+     "fxtsmc_trajectory: parameter refused: robot_description_root: /no/such/folder: no such folder"),
 ])
 def test_a_urdf_the_nodes_cannot_use_is_one_line_and_exit_2(ros_env, tmp_path, executable, parameters, line):
     broken = str(_bad_urdf(tmp_path))
     argv = ["ros2", "run", "fxtsmc_sim", executable, "--ros-args"]
     for parameter in parameters:
-        argv += ["-p", parameter.replace("BROKEN", broken)]
-    run = subprocess.run(argv, env=ros_env, capture_output=True, text=True, timeout=DEADLINE_S)
+        argv += ["-p", parameter.replace("BROKEN", broken).replace("PANDA_TEXT", PANDA_URDF.read_text())]
+    run = subprocess.run(argv, env=ros_env, cwd=tmp_path, capture_output=True, text=True, timeout=DEADLINE_S)
     assert run.returncode == 2, run.stderr
-    assert len(run.stderr.splitlines()) == 1 and run.stderr.startswith(line.replace("BROKEN", broken)), run.stderr
+    line = line.replace("BROKEN", broken).replace("TMP", str(tmp_path))
+    assert len(run.stderr.splitlines()) == 1 and run.stderr.startswith(line), run.stderr
 
 
 def test_the_controller_refuses_a_comparison_law_on_joints_without_a_model(ros_env):

@@ -13,6 +13,7 @@ import pytest
 from fxtsmc_robots.robots import ARM3_ROBOT
 from fxtsmc_robots.urdf_model import sample_urdf_property_bounds, urdf_joint_facts
 from fxtsmc_robots.urdf_robot import ROBOT_DESCRIPTION, UnusableUrdf, robot_from_urdf
+from helpers.cli import FXTSMC
 
 PANDA_URDF = os.path.join(pybullet_data.getDataPath(), "franka_panda/panda.urdf")
 PANDA_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
@@ -164,7 +165,8 @@ def test_a_missing_relative_mesh_is_refused(tmp_path):
 def test_a_package_uri_of_no_installed_package_is_refused(tmp_path):
     path = write(tmp_path, urdf(joint("arm", "revolute", "l1"), mesh("package://no_such_pkg_fxtsmc/m/arm.stl")))
     assert refusal(path) == (f"{path}: mesh 'package://no_such_pkg_fxtsmc/m/arm.stl' does not resolve "
-                             f"(looked for {tmp_path}/no_such_pkg_fxtsmc/m/arm.stl)")
+                             f"(looked for {tmp_path}/no_such_pkg_fxtsmc/m/arm.stl; no package "
+                             f"'no_such_pkg_fxtsmc' in the ament index)")
 
 
 def test_a_package_uri_resolves_through_the_ament_index():
@@ -180,7 +182,24 @@ def test_a_package_uri_resolves_through_the_ament_index():
 def test_a_missing_mesh_in_a_robot_description_is_refused():
     text = urdf(joint("arm", "revolute", "l1"), mesh("file:///no/such/arm.stl"))
     assert refusal(text) == (f"{ROBOT_DESCRIPTION}: mesh 'file:///no/such/arm.stl' does not resolve "
-                             f"(looked for /no/such/arm.stl)")
+                             f"(looked for /no/such/arm.stl); give robot_description_root, the folder its "
+                             f"meshes are relative to")
+
+
+def test_a_robot_description_resolves_its_meshes_from_the_root_it_is_given(tmp_path, monkeypatch):
+    """pybullet_data's Panda names its meshes `package://meshes/...` (no such ROS package): from
+    another working directory its text resolves them only from the folder given as its root,
+    into a copy with absolute paths; without the root, the refusal names the mesh, where it
+    looked and the parameter to give."""
+    monkeypatch.chdir(tmp_path)
+    text = Path(PANDA_URDF).read_text()
+    assert refusal(text) == (f"{ROBOT_DESCRIPTION}: mesh 'package://meshes/collision/link0.obj' does not resolve "
+                             f"(looked for {tmp_path}/meshes/collision/link0.obj; no package 'meshes' in the "
+                             f"ament index); give robot_description_root, the folder its meshes are relative to")
+    robot = robot_from_urdf(text, mesh_dir=os.path.dirname(PANDA_URDF))
+    assert robot.joint_names == PANDA_JOINTS
+    mesh = os.path.join(os.path.realpath(os.path.dirname(PANDA_URDF)), "meshes", "collision", "link0.obj")
+    assert f'filename="{mesh}"' in robot.urdf_path.read_text()
 
 
 def test_the_property_bounds_of_a_robot_with_held_joints_are_its_controlled_block():
@@ -205,11 +224,10 @@ def test_fxtsmc_robot_reads_any_urdf_and_refuses_one_it_cannot_use(tmp_path):
     exit code 2."""
     import json
     import subprocess
-    import sys
 
-    from fxtsmc_tools.cli import EXIT_USAGE
+    from fxtsmc_tools.arguments import EXIT_USAGE
 
-    command = [sys.executable, "-m", "fxtsmc_tools.cli", "robot", "--samples", "30"]
+    command = [*FXTSMC, "robot", "--samples", "30"]
     result = subprocess.run([*command, "--urdf", PANDA_URDF, "--json"], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     printed = json.loads(result.stdout)

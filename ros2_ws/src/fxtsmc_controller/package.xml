@@ -2,10 +2,12 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>fxtsmc_controller</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>The nonsingular fixed-time sliding-mode law (Arteaga, Moulay, Defoort 2024) as a pure numpy core, and its controller node.</description>
   <maintainer email="fxtsmc@example.org">fxtsmc developers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>fxtsmc_node</exec_depend>
+  <exec_depend>fxtsmc_arithmetic</exec_depend>
   <exec_depend>fxtsmc_msgs_py</exec_depend>
   <exec_depend>fxtsmc_robots</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>fxtsmc_msgs_py</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>fxtsmc interface: topic names, QoS profiles, message/numpy conversion, diagnostic layouts.</description>
   <maintainer email="fxtsmc@example.org">fxtsmc developers</maintainer>
   <license>Apache-2.0</license>
@@ -12,6 +12,8 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>

@@ -4,9 +4,8 @@ package_name = "fxtsmc_msgs_py"
 
 setup(
     name=package_name,
-    version="0.1.0",
+    version="0.2.0",
     packages=[package_name],
-    package_data={package_name: ["fxtsmc_loopback.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

@@ -34,6 +34,7 @@ from typing import Callable
 
 import numpy as np
 
+from fxtsmc_arithmetic.small_linalg import matvec
 from fxtsmc_controller.law import LawTerms, joint_vectors
 from fxtsmc_msgs_py.vectors import joint_vector
 
@@ -60,7 +61,7 @@ def _model_torque(model, q, q_dot, acceleration, velocity) -> np.ndarray:
     H = np.asarray(model.mass_matrix(q), dtype=float)
     C = np.asarray(model.coriolis_matrix(q, q_dot), dtype=float)
     D = np.asarray(model.damping_matrix(), dtype=float)
-    return H @ acceleration + (C + D) @ velocity + np.asarray(model.gravity_torque(q), dtype=float)
+    return matvec(H, acceleration) + matvec(C + D, velocity) + np.asarray(model.gravity_torque(q), dtype=float)
 
 
 def _saturate(tau: np.ndarray, s: np.ndarray, limit: np.ndarray) -> np.ndarray:

@@ -30,13 +30,27 @@ kept, no pending state or reference, the law afresh.
 
 Status: every interface.STATUS_PERIOD_S of wall time (a steady-clock timer) a
 diagnostic_msgs/DiagnosticArray on /diagnostics, which `ros2 topic echo /diagnostics` shows at a
-human rate: the sim time `t` of the last state answered, `rms_e_rad` (per joint over the last
-second of sim time, error_window.ErrorWindow), `k`, the law, its switching, the gains in force
-(under their parameter names), `theorem_ok`, the counters and `commands_per_s` (wall, over the
-last status period). It comes from the start: until the first state of a run is answered, `t`,
-`rms_e_rad` and `k` read "none". WARN when the gains are outside Theorem 1 or a refusal counter
-(REFUSAL_COUNTERS) rose since the last status, the message saying which; else OK. A control step
-only adds its e to the window; the status is built in the timer.
+human rate: the sim time `t` of the last state answered, `rms_e_rad` and `peak_e_rad` (the RMS and
+the largest |e| per joint over the last second of sim time, error_window.ErrorWindow), `k`, the
+law, its switching, the gains in force (under their parameter names), `theorem_ok`, the counters,
+`commands_per_s` (wall, over the last status period) and the protective stop's state and bounds.
+It comes from the start: until the first state of a run is answered, `t`, `rms_e_rad`,
+`peak_e_rad` and `k` read "none". WARN when the gains are outside Theorem 1, a refusal counter
+(REFUSAL_COUNTERS) rose since the last status, or the tracking is bad (error_window.tracking_warnings:
+the RMS above `warn_rms_e_rad`, or more than `warn_rms_rise` times the one a second of sim time
+before; approach_warning: some |e_i| of the last second past `warn_error_fraction` of its stop
+bound), the message saying which; else OK. A control step only adds its e to the window; the
+status is built in the timer.
+
+Protective stop (protective_stop.ProtectiveStop, the `stop_*` parameters): every control step's
+e, k and τ are checked against their bounds; the first breach trips it, in lockstep and free
+mode alike (the node cannot tell them apart). From that step on every state is answered with the
+stop's hold (`stop_hold`: brake, τ = −D q̇, or torque off; its diagnostics carry that τ), the
+status is ERROR with the trip (quantity, joint, value, bound; published at once, then every
+period), the trip is logged once and counted (`protective_stops`). It stays tripped, across a plant reset too, until `~/reset`
+(std_srvs/Trigger) re-arms it: the law is built afresh and commands from the next state, the
+error bound's rule taken from that state's error. A step that does not trip changes no float of
+the command.
 """
 
 from __future__ import annotations
@@ -51,23 +65,25 @@ from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from fxtsmc_controller.error_window import ErrorWindow
+from fxtsmc_controller.error_window import ErrorWindow, RmsHistory, approach_warning, tracking_warnings
 from fxtsmc_controller.gains import Gains, theorem_violations
 from fxtsmc_controller.laws import law_for_robot
-from fxtsmc_controller.parameters import (
-    LAW_PARAMETERS, PARAMETERS, SPECS, gains_from_parameters, joints_from_parameter,
-    law_from_parameters, torque_limit_from_parameter, velocity_from_parameters,
-)
+from fxtsmc_controller.parameters import (PARAMETERS, SPECS, STOP_PARAMETERS, WARN_PARAMETERS,
+                                          configuration_from_parameters, gains_from_parameters, law_from_parameters,
+                                          stop_limits_from_parameters, torque_limit_from_parameter,
+                                          warn_from_parameters)
+from fxtsmc_controller.protective_stop import ProtectiveStop, brake_damping
 from fxtsmc_controller.reference_points import ReferencePoints
 from fxtsmc_controller.sampled_law import Switching
 from fxtsmc_controller.velocity_estimate import FilteredDifference, velocity_filter_problem
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
-from fxtsmc_msgs_py.node_main import spin_node
-from fxtsmc_msgs_py.parameter_table import ParameterError, declare_table, integers_as_floats
-from fxtsmc_msgs_py.reset_epoch import stamp_rule_following_the_plant
+from fxtsmc_node.node_main import spin_node
+from fxtsmc_node.parameter_table import ParameterError, declare_table, integers_as_floats
+from fxtsmc_node.reset_epoch import stamp_rule_following_the_plant
 
 WARN_PERIOD_S = 2.0
 REFUSAL_COUNTERS = ("bad_joint_states", "bad_references", "unreferenced_states")  # a rise makes the status WARN
@@ -78,26 +94,12 @@ class ControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(self.NODE_NAME)
-        # parameters, from the one table
-        values = declare_table(self, PARAMETERS)
-        # One entry of every gain per joint: the joint count comes from `joints` (read-only).
-        n_joints = len(values["joints"]) if isinstance(values["joints"], (list, tuple)) else 1
-        gains = gains_from_parameters(Gains.uniform(max(n_joints, 1)), values)
-        if isinstance(gains, str):
-            raise ParameterError(gains)
-        joints = joints_from_parameter(values["joints"], gains.n_joints)
-        limit = torque_limit_from_parameter(values["torque_limit"], gains.n_joints)
-        law = law_from_parameters((values["law"], Switching()), {n: values[n] for n in LAW_PARAMETERS},
-                                  gains.n_joints)
-        for result in (joints, limit, law):
-            if isinstance(result, str):
-                raise ParameterError(result)
-        velocity = velocity_from_parameters(values, law[1].period_s)  # its cutoff against the control period
-        if isinstance(velocity, str):
-            raise ParameterError(velocity)
+        # parameters, from the one table, checked together (ParameterError: one line, exit 2)
+        config = configuration_from_parameters(declare_table(self, PARAMETERS))
+        joints, gains, limit, law = config.joints, config.gains, config.torque_limit, config.law
         # q̇ estimated from the positions (None: the joint state's velocity)
-        self._velocity_estimate = (FilteredDifference(velocity[1], gains.n_joints)
-                                   if velocity[0] == "filtered_difference" else None)
+        self._velocity_estimate = (FilteredDifference(config.velocity[1], gains.n_joints)
+                                   if config.velocity[0] == "filtered_difference" else None)
         self._joints, self._gains, self._torque_limit = joints, gains, limit
         self._law_choice = law  # (name, Switching)
         try:
@@ -114,6 +116,9 @@ class ControllerNode(Node):
         self._answered = None  # (state, command bytes, k) last answered: the command sent again when republished
         self._repeats = 0
         self._error_window = ErrorWindow(gains.n_joints, law[1].period_s)  # e over the last second, for the status
+        self._rms_history = RmsHistory()  # the status's RMS a second of sim time ago
+        self._warn = config.warn  # {warn_rms_e_rad, warn_rms_rise, warn_error_fraction}
+        self._stop = ProtectiveStop(joints, config.stop_limits, limit, self._brake_damping(law[1]))
         self._status_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_status = (self._status_clock.now().nanoseconds, dict(self._counters))  # (wall ns, counters)
         self.add_pre_set_parameters_callback(lambda parameters: integers_as_floats(PARAMETERS, parameters))
@@ -129,9 +134,14 @@ class ControllerNode(Node):
         # subscriptions
         self.create_subscription(JointState, fx.TOPIC_JOINT_STATES, self._on_joint_state, fx.LOOP_QOS, raw=True)
         self.create_subscription(JointTrajectory, fx.TOPIC_REFERENCE, self._on_reference, fx.REFERENCE_QOS, raw=True)
+        self.create_service(Trigger, "~/reset", self._on_reset)  # re-arms the protective stop
         self._stamps = stamp_rule_following_the_plant(self)  # over the states answered
         # timers
         self.create_timer(fx.STATUS_PERIOD_S, self._on_status_timer, clock=self._status_clock)
+
+    def _brake_damping(self, switching: Switching):
+        """The stop's brake from the law's inertia bound and control period (None: torque off)."""
+        return brake_damping(switching.inertia_bound, switching.period_s, len(self._joints))
 
     def _build_law(self, gains, limit, law_choice):
         """The law for this node's joints (laws.law_for_robot: the exact model of a comparison
@@ -152,33 +162,40 @@ class ControllerNode(Node):
         changes = {p.name: p.value for p in parameters if p.name in SPECS}
         if not changes:
             return SetParametersResult(successful=True)
-        gains, limit, _, law = (
-            (self._gains, self._torque_limit, None, self._law_choice) if self._next is None else self._next[:4])
-        gains = gains_from_parameters(gains, changes)
-        if isinstance(gains, str):
-            return SetParametersResult(successful=False, reason=gains)
-        if "torque_limit" in changes:
-            limit = torque_limit_from_parameter(changes["torque_limit"], gains.n_joints)
-            if isinstance(limit, str):
-                return SetParametersResult(successful=False, reason=limit)
-        law = law_from_parameters(law, changes, gains.n_joints)
-        if isinstance(law, str):
-            return SetParametersResult(successful=False, reason=law)
-        if self._velocity_estimate is not None:  # a new control period keeps the filter below Nyquist
-            if velocity_filter_problem(self._velocity_estimate.cutoff_hz, law[1].period_s):
-                return SetParametersResult(successful=False, reason=(
-                    f"control_period_s: {law[1].period_s:g} s puts the Nyquist frequency at or below "
-                    f"velocity_filter_hz ({self._velocity_estimate.cutoff_hz:g} Hz, read-only)"))
         try:
-            built = self._build_law(gains, limit, law)
-        except ValueError as error:  # a comparison law on a robot without a model
+            stop_limits = stop_limits_from_parameters(self._stop.limits, changes, self._gains.n_joints)
+            warn = warn_from_parameters(self._warn, changes)
+            if set(changes) - set(STOP_PARAMETERS) - set(WARN_PARAMETERS):  # the law's: swapped in at the next step
+                self._next = self._next_law(changes)
+        except ParameterError as error:
             return SetParametersResult(successful=False, reason=str(error))
-        self._next = (gains, limit, self._check_theorem(gains), law, built)
+        self._stop.configure(stop_limits)  # checked from the next step on
+        self._warn = warn
         last = self._stamps.last_ns
         self.get_logger().info(
             f"{', '.join(sorted(changes))} accepted; in force from the next control step (the last state answered: "
             + ("none" if last is None else f"t = {last / 1e9:.9f} s") + ")")
         return SetParametersResult(successful=True)
+
+    def _next_law(self, changes: dict) -> tuple:
+        """Gains, torque limit or law in `changes` validated and built: the next (gains, torque_limit,
+        theorem_ok, law choice, law), swapped in at the next control step; ParameterError with the
+        reason they are refused."""
+        gains, limit, _, law = (
+            (self._gains, self._torque_limit, None, self._law_choice) if self._next is None else self._next[:4])
+        gains = gains_from_parameters(gains, changes)
+        if "torque_limit" in changes:
+            limit = torque_limit_from_parameter(changes["torque_limit"], gains.n_joints)
+        law = law_from_parameters(law, changes, gains.n_joints)
+        if self._velocity_estimate is not None:  # a new control period keeps the filter below Nyquist
+            if velocity_filter_problem(self._velocity_estimate.cutoff_hz, law[1].period_s):
+                raise ParameterError(f"control_period_s: {law[1].period_s:g} s puts the Nyquist frequency at or "
+                                     f"below velocity_filter_hz ({self._velocity_estimate.cutoff_hz:g} Hz, read-only)")
+        try:
+            built = self._build_law(gains, limit, law)
+        except ValueError as error:  # a comparison law on a robot without a model
+            raise ParameterError(str(error)) from None
+        return gains, limit, self._check_theorem(gains), law, built
 
     def _new_run(self, t_ns: int) -> None:
         """The plant was reset (StampRule NEW_RUN): nothing of the last run is kept."""
@@ -186,6 +203,8 @@ class ControllerNode(Node):
         self._answered, self._pending_state = None, None
         self._references.clear()
         self._error_window.clear()
+        self._rms_history.clear()
+        self._stop.new_run()  # the error rule from this run's e(0); a trip stays until ~/reset
         if self._velocity_estimate is not None:
             self._velocity_estimate.reset()
         self._law = self._build_law(self._gains, self._torque_limit, self._law_choice)  # any memory afresh
@@ -287,6 +306,7 @@ class ControllerNode(Node):
             self._counters["gain_updates"] += 1
             if self._law_choice[1].period_s != self._error_window.period_s:  # bins of the new control period
                 self._error_window = ErrorWindow(self._gains.n_joints, self._law_choice[1].period_s)
+            self._stop.configure(torque_limit=self._torque_limit, damping=self._brake_damping(self._law_choice[1]))
         q_dot = state.q_dot if self._velocity_estimate is None else self._velocity_estimate.update(state.t_ns, state.q)
         try:
             terms = self._law(state.q, q_dot, (reference.q_d, reference.q_dot_d, reference.q_ddot_d))
@@ -294,10 +314,9 @@ class ControllerNode(Node):
             self._counters["bad_references"] += 1
             self.get_logger().warning(f"no command: {error}", throttle_duration_sec=WARN_PERIOD_S)
             return
-        if not np.all(np.isfinite(terms.tau)):  # only with torque_limit = inf and huge s
-            self.get_logger().error(f"non-finite torque {terms.tau.tolist()}; no command",
-                                    throttle_duration_sec=WARN_PERIOD_S)
-            return
+        trip = self._stop.check(state.t_ns, terms.e, terms.k, terms.tau)  # a non-finite τ trips it too
+        if self._stop.tripped is not None:  # the stop's hold, for this state and every one until ~/reset
+            terms = terms._replace(tau=self._stop.hold_torque(q_dot))
         command = wire.command_bytes(terms.tau, answers_ns=state.t_ns)
         self._command_pub.publish(command)
         self._answered = (state, command, terms.k)
@@ -310,6 +329,25 @@ class ControllerNode(Node):
         self._diagnostics_due.append((state.t_ns, terms, float(self._theorem_ok), self._law_choice[0],
                                       self._law_choice[1].variant, dict(self._counters)))
         self._diagnostics_guard.trigger()
+        if trip is not None:
+            self.get_logger().error(
+                f"{trip.message()}; {self._stop.hold} until re-armed: ros2 service call "
+                f"/{self.NODE_NAME}/reset std_srvs/srv/Trigger ({self._stop.trips} protective stops so far)")
+            self._on_status_timer()  # ERROR now, not at the next period
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Re-arm the protective stop: the law afresh (any memory of the tripped run gone), from the
+        next state answered; its error rule from that state's error."""
+        cleared = self._stop.arm()
+        response.success = True
+        if cleared is None:
+            response.message = f"armed already: nothing to clear ({self._stop.trips} protective stops so far)"
+        else:
+            self._law = self._build_law(self._gains, self._torque_limit, self._law_choice)
+            response.message = (f"re-armed: cleared the {cleared.message()}; the law commands again from the next "
+                                "state")
+        self.get_logger().info(response.message)
+        return response
 
     def _publish_diagnostics(self) -> None:
         """The diagnostics of the steps answered since the last call, in order."""
@@ -320,8 +358,10 @@ class ControllerNode(Node):
                 theorem_ok=theorem_ok, law=law, switching=switching, **counters))
 
     def _on_status_timer(self) -> None:
-        """The status on /diagnostics: WARN when the gains are outside Theorem 1 or a refusal
-        counter rose since the last status, else OK."""
+        """The status on /diagnostics: ERROR while the protective stop is tripped; else WARN when
+        the gains are outside Theorem 1, a refusal counter rose since the last status, or the RMS
+        of e is above warn_rms_e_rad or rose by more than warn_rms_rise in a second, or |e| came past
+        warn_error_fraction of its stop bound; else OK."""
         now_ns = self._status_clock.now().nanoseconds
         (last_ns, last_counters), counters = self._last_status, dict(self._counters)
         self._last_status = (now_ns, counters)
@@ -330,22 +370,45 @@ class ControllerNode(Node):
         warnings = [f"outside Theorem 1: {', '.join(outside)}"] if outside else []
         warnings += [f"{name} +{counters[name] - last_counters[name]}" for name in REFUSAL_COUNTERS
                      if counters[name] > last_counters[name]]
-        rms = self._error_window.rms()
+        rms, peak = self._error_window.rms(), self._error_window.peak()
         if self._answered is None:  # no state answered in this run yet
             t = k = "none"
             summary = f"no state answered yet, {law} {switching}"
         else:
-            t, k = self._answered[0].t_ns / 1e9, self._answered[2]
+            t_ns, k = self._answered[0].t_ns, self._answered[2]
+            t = t_ns / 1e9
             rms_text = "none" if rms is None else f"{rms.max():.2g} rad (max joint)"
+            if rms is not None:
+                earlier = self._rms_history.earlier(t_ns)
+                self._rms_history.add(t_ns, float(rms.max()))
+                warnings += tracking_warnings(float(rms.max()), earlier, self._warn["warn_rms_e_rad"],
+                                              self._warn["warn_rms_rise"])
+                bound = self._stop.error_bound
+                near = None if bound is None else approach_warning(
+                    peak, bound, self._warn["warn_error_fraction"], self._joints)
+                warnings += [near] if near else []
             summary = f"rms e {rms_text} over {self._error_window.window_s:g} s, k {k:.3g}, {law} {switching}"
-        values = {"t": t, "rms_e_rad": "none" if rms is None else rms, "joints": self._joints, "k": k,
+        values = {"t": t, "rms_e_rad": "none" if rms is None else rms, "peak_e_rad": "none" if peak is None else peak,
+                  "joints": self._joints, "k": k,
                   "law": law, "switching": switching, **self._gains.as_dict(), "torque_limit": self._torque_limit,
                   "theorem_ok": str(not outside).lower(), **counters,
                   "commands_per_s": round((counters["commands"] - last_counters["commands"]) * 1e9
-                                          / max(now_ns - last_ns, 1), 1)}
-        level = fx.STATUS_WARN if warnings else fx.STATUS_OK
-        self._status_pub.publish(
-            fx.status_array(self.NODE_NAME, level, "; ".join([*warnings, summary]), values, time.time_ns()))
+                                          / max(now_ns - last_ns, 1), 1),
+                  **self._stop_values()}
+        trip = self._stop.tripped
+        level = fx.STATUS_ERROR if trip is not None else fx.STATUS_WARN if warnings else fx.STATUS_OK
+        stopped = [] if trip is None else [f"{trip.message()}, {self._stop.hold} until ~/reset"]
+        self._status_pub.publish(fx.status_array(
+            self.NODE_NAME, level, "; ".join([*stopped, *warnings, summary]), values, time.time_ns()))
+
+    def _stop_values(self) -> dict:
+        """The status's key/values of the protective stop and the tracking warnings: its state, the
+        bounds in force ("none" for the error's before the first state when by rule), the trip."""
+        stop, bound = self._stop, self._stop.error_bound
+        trip = {} if stop.tripped is None else stop.tripped.values()
+        return {"protective_stop": "armed" if stop.tripped is None else "tripped", "protective_stops": stop.trips,
+                "stop_error_rad": "none" if bound is None else bound, "stop_k_max": stop.k_bound,
+                "stop_torque_rate": stop.limits.torque_rate, "stop_hold": stop.hold, **self._warn, **trip}
 
 
 def main(args=None) -> None:

@@ -15,6 +15,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from fxtsmc_arithmetic.small_linalg import sum_of_squares
 from fxtsmc_controller.gains import TANH_1, Gains
 from fxtsmc_msgs_py.vectors import joint_vector
 
@@ -117,7 +118,7 @@ def torque_from_surface(s: np.ndarray, k: float, gains: Gains, torque_limit: np.
     no limit).
     """
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        tau_c = -np.where((s == 0.0) | (gains.k_v == 0.0), 0.0, float(s @ s) * gains.k_v * s)
+        tau_c = -np.where((s == 0.0) | (gains.k_v == 0.0), 0.0, sum_of_squares(s.tolist()) * gains.k_v * s)
         if smooth_saturated:
             tau_c = np.clip(tau_c, -torque_limit, torque_limit)
         magnitude = switching_magnitude(s, k, gains)
@@ -144,7 +145,8 @@ def readable_control_torque(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit=N
     with np.errstate(over="ignore", invalid="ignore"):
         e, e_dot = q - q_d, q_dot - q_dot_d
         s = sliding_surface(e, e_dot, gains)
-        k = time_varying_gain(float(np.sqrt(e @ e)), float(np.sqrt(e_dot @ e_dot)), gains.k_poly)
+        k = time_varying_gain(math.sqrt(sum_of_squares(e.tolist())), math.sqrt(sum_of_squares(e_dot.tolist())),
+                              gains.k_poly)
     tau = torque_from_surface(s, k, gains, limit, sampler, smooth_saturated)
     return LawTerms(tau=tau, e=e, e_dot=e_dot, s=s, k=k)
 
@@ -182,7 +184,8 @@ def control_torque(
     torque_from_surface, in the same order, so the result is bit for bit theirs; but for small
     n a numpy call costs far more than its arithmetic, so the elementwise +, −, × run on Python
     floats (the same IEEE operations) and numpy is called only where its own results are
-    needed: tanh, log, exp (SIMD, not libm's) and the three dot products (BLAS).
+    needed: tanh, log, exp. The three sums of squares run on Python floats in joint order
+    (fxtsmc_arithmetic.small_linalg: off BLAS, the same floats on every CPU).
     """
     try:  # most samples: no numpy call can overflow, so no errstate (a context costs µs)
         return _law(q, q_dot, q_d, q_dot_d, gains, torque_limit, sampler, smooth_saturated, guarded=True)
@@ -236,11 +239,11 @@ def _law(q, q_dot, q_d, q_dot_d, gains: Gains, torque_limit, sampler, smooth_sat
     if guarded and not max(a_s) < _DOT_SAFE:
         raise _MayOverflow
     s_array = np.array(s)
-    k = time_varying_gain(float(np.sqrt(e @ e)), float(np.sqrt(e_dot @ e_dot)), k_poly)
+    k = time_varying_gain(math.sqrt(sum_of_squares(el)), math.sqrt(sum_of_squares(edl)), k_poly)
     # τ (8) = τ_c − G ζ as in torque_from_surface: τ_c = −‖s‖² K_v s (saturated first when
     # smooth_saturated), G = (k + K_s)|s|^{λ_s tanh(s²)}, ζ = sign(s) or the sampler's; a zero
     # factor gives a zero product even against an overflowed inf.
-    s_norm2 = float(s_array @ s_array)
+    s_norm2 = sum_of_squares(s)
     tanh_s = np.tanh([x * x for x in a_s]).tolist()
     log_s = np.log([x if x > 0.0 else 1.0 for x in a_s]).tolist()
     exponent_log_s = [(lam_s[i] * tanh_s[i]) * log_s[i] for i in range(n)]

@@ -1,6 +1,6 @@
 """The controller's configuration per robot: joints, gains, torque limit and the implicit
 switching variant's inertia bound, turned into the controller's types from the robot's params
-file in the robots room (`fxtsmc_robots.robots.controller_parameters`), the one place they are
+file in fxtsmc_robots (`fxtsmc_robots.robots.controller_parameters`), the one place they are
 written. `controller_config(robot)` (a robot row, or its name) is what the in-process loop uses by
 default and what the controller node loads with `--params-file`, so `fxtsmc simulate` and
 `fxtsmc bringup` run the same controller; any URDF's row carries the params file it was given.
@@ -28,7 +28,7 @@ from pathlib import Path
 
 from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.sampled_law import Switching
-from fxtsmc_robots.robots import ROBOTS, RobotSpec, controller_parameters, get_robot
+from fxtsmc_robots.robots import RobotSpec, controller_parameters, get_robot
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ControllerConfig:

@@ -40,15 +40,15 @@ def velocity_filter_problem(cutoff_hz, control_period_s: float) -> str | None:
     return None
 
 
-def velocity_choice(source, cutoff_hz, control_period_s: float) -> tuple[str, float] | str:
+def velocity_choice(source, cutoff_hz, control_period_s: float) -> tuple[str, float]:
     """(velocity_source, velocity_filter_hz) checked: the source one of VELOCITY_SOURCES, and for
-    filtered_difference the cutoff below Nyquist (velocity_filter_problem); else an error string."""
+    filtered_difference the cutoff below Nyquist (velocity_filter_problem); ValueError otherwise."""
     if source not in VELOCITY_SOURCES:
-        return f"velocity_source: must be one of {', '.join(VELOCITY_SOURCES)}, got {source!r}"
+        raise ValueError(f"velocity_source: must be one of {', '.join(VELOCITY_SOURCES)}, got {source!r}")
     if source == "filtered_difference":
         problem = velocity_filter_problem(cutoff_hz, control_period_s)
         if problem:
-            return problem
+            raise ValueError(problem)
     return source, cutoff_hz
 
 

@@ -3,7 +3,7 @@
 Every decoder validates (sizes, joint names, finite values) and raises ValueError with a
 message naming the field; every encoder takes SI arrays and a sim time in integer nanoseconds.
 
-Topics (DESIGN §3):
+Topics (docs/architecture.md):
   /joint_states                  sensor_msgs/JointState: q (rad), q̇ (rad/s), applied τ (N·m),
                                  header.stamp = sim time
   /effort_controller/commands    std_msgs/Float64MultiArray: one effort (N·m) per joint, in the
@@ -43,6 +43,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from fxtsmc_msgs_py.sim_time import time_to_ns  # noqa: F401  (the stamps' unit, re-exported for the nodes)
 from fxtsmc_msgs_py.vectors import float_list, joint_vector
 
 TOPIC_JOINT_STATES = "/joint_states"
@@ -126,11 +127,6 @@ _ANSWERS_TAG = "@t_ns="  # command label "effort@t_ns=<stamp>": the joint state 
 
 
 # ---------------------------------------------------------------- time
-
-
-def time_to_ns(t_s: float) -> int:
-    """Sim time in s -> integer nanoseconds (nearest)."""
-    return int(round(t_s * 1e9))
 
 
 def stamp_from_ns(t_ns: int) -> Time:

@@ -1,4 +1,4 @@
-"""The one validator of joint vectors (and other flat float vectors) for every room.
+"""The one validator of joint vectors (and other flat float vectors) for every package.
 
 `joint_vector` turns a value into a 1-D float array or raises ValueError naming the value and
 the rule it breaks; its options cover every user (messages, plant, laws, gains). `float_list`
@@ -6,7 +6,7 @@ is its fast route for the per-message and per-step paths: an (n,) float64 array 
 n floats, all finite, becomes a list of Python floats with one sum instead of numpy checks,
 and anything else goes through `joint_vector`, so the rules and the messages are the same.
 
-Pure numpy; the lowest room, so that every package can import it.
+Pure numpy; the lowest package, so that every package can import it.
 """
 
 from __future__ import annotations

@@ -1,1 +1,1 @@
-"""Every fact about the suite's robots, in one room at the bottom (DESIGN §2)."""
+"""Every fact about the suite's robots, in one package at the bottom of the layering (docs/architecture.md)."""

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fxtsmc_arithmetic.small_linalg import matvec, solve_spd
+
 ARM3_URDF_PATH = Path(__file__).parent / "urdf" / "arm3.urdf"
 ARM3_JOINT_NAMES = ("joint1", "joint2", "joint3")
 
@@ -185,7 +187,7 @@ class Arm3Model:
         q_ddot = np.asarray(q_ddot, dtype=float)
         return (np.einsum("...jk,...k->...j", self.mass_matrix(q), q_ddot)
                 + np.einsum("...jk,...k->...j", self.coriolis_matrix(q, q_dot), q_dot)
-                + q_dot @ self._D.T + self.gravity_torque(q))
+                + matvec(self._D, q_dot) + self.gravity_torque(q))
 
     def forward_dynamics(self, q, q_dot, tau) -> np.ndarray:
         """q_ddot = H(q)^-1 (tau - C(q, q_dot) q_dot - D q_dot - g(q)), shape (..., 3) [rad/s^2].
@@ -196,8 +198,8 @@ class Arm3Model:
         q_dot = np.asarray(q_dot, dtype=float)
         rhs = (np.asarray(tau, dtype=float)
                - np.einsum("...jk,...k->...j", self.coriolis_matrix(q, q_dot), q_dot)
-               - q_dot @ self._D.T - self.gravity_torque(q))
-        return np.linalg.solve(self.mass_matrix(q), rhs[..., None])[..., 0]
+               - matvec(self._D, q_dot) - self.gravity_torque(q))
+        return solve_spd(self.mass_matrix(q), rhs)  # H is positive definite (Property 1)
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,7 @@ class RobotSpec:
     position_limits: tuple[tuple[float, float], ...] | None = None  # (lower, upper) rad; None: none
     analytic_model: Callable[[], object] | None = None  # H, C, D, g in closed form, if known
     held_joints: tuple[str, ...] = ()  # movable joints the plant locks where they load (e.g. fingers)
+    inertia_repairs: tuple[str, ...] = ()  # inertia tensors repaired on loading (urdf_robot, --repair-inertia)
 
     @property
     def n_joints(self) -> int:

@@ -1,29 +1,32 @@
 """Free-running at real time, without ROS: the pace, the command rules and what was achieved.
 
-The plant node runs physics to the wall clock (DESIGN §3): at wall time w after its anchor it has
+The plant node runs physics to the wall clock: at wall time w after its anchor it has
 computed ⌊(w − w₀)·F·f⌋ physics steps (F the real-time factor, f the physics rate), so a step is
 computed once its end is due and a state is published once its sim time has come. It advances at
 every control tick (catching up in whole steps when the tick is late) and whenever a command
 arrives (so a command that arrives L wall seconds after its state acts from the physics step
-⌊L·F·f⌋ after it: the delay study's d, fxtsmc_tools.delay_study). The answer to the newest state
+⌊L·F·f⌋ after it: the delay study's d, fxtsmc_studies.delay_study). The answer to the newest state
 is the period's one command, so the node then computes the rest of the period at once: the next
 state is ready when it is due, and the tick only publishes it.
 
 `RealTimePace` says how many steps are due; `FreeRunStats` judges each command (the newest wins;
 one answering a state older than the watchdog timeout is never applied) and keeps what the plant
-reports: achieved real-time factor, late ticks, late commands, command latency and the delay in
-physics steps with which each command took effect.
+reports: achieved real-time factor, late ticks, late commands (over the run, and over the last
+RECENT_S of sim time, which the status WARNs on), command latency and the delay in physics steps
+with which each command took effect.
 """
 
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
+from collections import OrderedDict, deque
 
 import numpy as np
 
 MAX_REAL_TIME_FACTOR = 100.0  # sim s per wall s; beyond it a plant could not keep up anyway
 KEPT_STATES = 4096  # the states whose publication time is kept to judge the commands answering them
+RECENT_S = 1.0  # sim time over which the status's recent late commands are counted
+DEFAULT_WARN_LATE_COMMANDS = 0.5  # the status WARNs above this fraction of late commands over RECENT_S
 
 
 class RealTimePace:
@@ -102,20 +105,38 @@ class FreeRunStats:
         self._newest_applied_ns = -1
         self._answered_ns = -1  # the newest stamp any command answered
         self.first = self.last = None  # (wall, sim s) of the first and the last state published
+        self._recent: deque[tuple[int, bool]] = deque()  # (sim ns, its period's command late) over RECENT_S
+        self._recent_late = 0
 
     def new_run(self) -> None:
         """A reset: the states of the last run answer nothing any more (the figures go on)."""
         self._published.clear()
         self._newest_applied_ns, self._answered_ns = -1, -1
         self.first = self.last = None
+        self._recent.clear()
+        self._recent_late = 0
+
+    def state_step(self, t_ns: int) -> int | None:
+        """The physics step of the state published at t_ns (None: not among those kept)."""
+        published = self._published.get(t_ns)
+        return None if published is None else published[1]
+
+    def recent_late_commands(self) -> float:
+        """The fraction of the control periods of the last RECENT_S of sim time whose command came
+        after the next state (NaN before the second state)."""
+        return self._recent_late / len(self._recent) if self._recent else math.nan
 
     def state_published(self, t_ns: int, step: int, now_s: float, due_s: float) -> None:
         """State at sim t_ns (physics step `step`) published at now_s, due at due_s. A control period
         whose command had not come when the next state went out is a late command."""
         if self._published:
             last_ns = next(reversed(self._published))
-            if self._answered_ns < last_ns:
-                self.late_commands += 1
+            late = self._answered_ns < last_ns
+            self.late_commands += late
+            self._recent.append((t_ns, late))
+            self._recent_late += late
+            while self._recent[0][0] <= t_ns - round(RECENT_S * 1e9):
+                self._recent_late -= self._recent.popleft()[1]
         self._published[t_ns] = (now_s, step)
         if len(self._published) > KEPT_STATES:
             self._published.popitem(last=False)
@@ -168,7 +189,7 @@ class FreeRunStats:
             "real_time_factor": self.real_time_factor(),
             "states": self.states,
             "late_ticks": self.late_ticks / periods, "max_tick_lateness_s": self.max_tick_lateness_s,
-            "late_commands": self.late_commands / periods,
+            "late_commands": self.late_commands / periods, "late_commands_last_s": self.recent_late_commands(),
             "watchdog_trips": self.watchdog_trips,
             "commands_applied": self.commands[APPLIED], "commands_superseded": self.commands[SUPERSEDED],
             "commands_stale": self.commands[STALE],
@@ -181,13 +202,18 @@ class FreeRunStats:
 
 def status_values(*, mode: str, t: float, running: bool, real_time_factor_set: float, real_time_factor_now: float,
                   bad_commands: int, pace_resets: int, watchdog_tripped: bool,
-                  free: FreeRunStats | None) -> tuple[bool, str, dict]:
+                  free: FreeRunStats | None, command_delay_steps: int = 0,
+                  warn_late_commands: float = DEFAULT_WARN_LATE_COMMANDS) -> tuple[bool, str, dict]:
     """(warn, one-line message, {key: value}) of the plant's status; `free` None in lockstep (or
-    before a free run starts). warn while the watchdog holds zero torque or the pace lags the factor
-    by more than 10 % over the last period. Read back with figures_from_status."""
-    values = {"mode": mode, "t": t, "running": running, "bad_commands": bad_commands}
+    before a free run starts). warn while a command delay is injected (command_delay_steps > 0),
+    while the watchdog holds zero torque, while the pace lags the factor by more than 10 % over
+    the last period, or while more than warn_late_commands of the last second's commands came
+    late. Read back with figures_from_status."""
+    values = {"mode": mode, "t": t, "running": running, "bad_commands": bad_commands,
+              "command_delay_steps": command_delay_steps}
+    injected = [f"command delay injected: {command_delay_steps} physics steps"] if command_delay_steps else []
     if free is None:
-        return False, f"{mode}, t = {t:.3f} s" + ("" if running else ", stopped"), values
+        return bool(injected), "; ".join([*injected, f"{mode}, t = {t:.3f} s" + ("" if running else ", stopped")]), values
     figures = free.figures()
     latency = figures.pop("command_latency_s")
     delays = figures.pop("command_delay_steps")
@@ -195,13 +221,18 @@ def status_values(*, mode: str, t: float, running: bool, real_time_factor_set: f
                    **figures, "pace_resets": pace_resets, "watchdog_tripped": watchdog_tripped,
                    **{f"command_latency_s.{name}": value for name, value in latency.items()},
                    "command_delay_steps": ",".join(f"{d}:{n}" for d, n in delays.items())})
+    values["warn_late_commands"] = warn_late_commands
     lagging = real_time_factor_now < 0.9 * real_time_factor_set
-    warn = watchdog_tripped or lagging
+    recent = figures["late_commands_last_s"]
+    late = [f"late commands {recent:.0%} over the last {RECENT_S:g} s > warn_late_commands {warn_late_commands:g}"
+            ] if recent > warn_late_commands else []
+    warn = watchdog_tripped or lagging or bool(late) or bool(injected)
     message = (f"free, t = {t:.3f} s, real time x {figures['real_time_factor']:.3f} (now {real_time_factor_now:.3f}), "
                f"command latency p50 {latency['p50'] * 1e3:.2f} ms p99 {latency['p99'] * 1e3:.2f} ms, "
-               f"late commands {figures['late_commands']:.2%}, watchdog trips {figures['watchdog_trips']}"
+               f"late commands {figures['late_commands']:.2%} ({recent:.0%} over the last {RECENT_S:g} s), "
+               f"watchdog trips {figures['watchdog_trips']}"
                + (" (torque zeroed now)" if watchdog_tripped else "") + ("" if running else ", stopped"))
-    return warn, message, values
+    return warn, "; ".join([*injected, *late, message]), values
 
 
 def figures_from_status(values: dict[str, str]) -> dict:
@@ -211,7 +242,7 @@ def figures_from_status(values: dict[str, str]) -> dict:
     if "real_time_factor" not in values:
         return {}
     counts = ("states", "watchdog_trips", "commands_applied", "commands_superseded", "commands_stale", "pace_resets")
-    fractions = ("real_time_factor", "late_ticks", "max_tick_lateness_s", "late_commands")
+    fractions = ("real_time_factor", "late_ticks", "max_tick_lateness_s", "late_commands", "late_commands_last_s")
     figures = {name: int(values[name]) for name in counts}
     figures.update({name: float(values[name]) for name in fractions})
     prefix = "command_latency_s."

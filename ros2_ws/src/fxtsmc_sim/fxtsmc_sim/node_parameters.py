@@ -1,5 +1,5 @@
 """The plant node's and the trajectory node's ROS parameters: one table each, and their pure
-cross-field checks (tested without ROS; fxtsmc_msgs_py.parameter_table does the rest).
+cross-field checks (tested without ROS; fxtsmc_node.parameter_table does the rest).
 
 Read-only is every parameter a running node could not honour: what builds the plant (scenario,
 urdf or robot_description, rates, mode), what only the start handshake reads (min_subscribers,
@@ -17,9 +17,9 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from fxtsmc_msgs_py.parameter_table import ParameterError, ParameterSpec, check_values, declare_table
-from fxtsmc_robots.urdf_robot import ROBOT_DESCRIPTION
-from fxtsmc_sim.free_running import MAX_REAL_TIME_FACTOR
+from fxtsmc_node.parameter_table import ParameterError, ParameterSpec, check_values, declare_table
+from fxtsmc_robots.urdf_robot import ROBOT_DESCRIPTION, ROBOT_DESCRIPTION_ROOT
+from fxtsmc_sim.free_running import DEFAULT_WARN_LATE_COMMANDS, MAX_REAL_TIME_FACTOR
 from fxtsmc_sim.plant import physics_steps_per_control_step
 from fxtsmc_sim.robot_source import URDF, scenario_of, source_problem
 from fxtsmc_sim.scenarios import SCENARIOS, Scenario
@@ -27,6 +27,7 @@ from fxtsmc_sim.scenarios import SCENARIOS, Scenario
 MODES = ("lockstep", "free")
 POSITIVE = (0.0, math.inf)  # with exclusive_low: > 0
 ROBOT_SOURCES = (URDF, ROBOT_DESCRIPTION)
+ROBOT_SOURCE_ROWS = (*ROBOT_SOURCES, ROBOT_DESCRIPTION_ROOT)  # declared and checked before the scenario
 WITH_A_URDF = (f"; with {URDF} or {ROBOT_DESCRIPTION} given it reads the robot's name (its scenario by "
                "scenario_from_urdf's rule) and takes no other value")
 # The robot of any URDF instead of a built-in scenario's (fxtsmc_sim.robot_source), read-only.
@@ -35,8 +36,12 @@ ROBOT_SOURCE_PARAMETERS = (
                   "a URDF file: the robot (its revolute joints, effort limits, D) instead of the scenario's; "
                   "empty: none", True),
     ParameterSpec(ROBOT_DESCRIPTION, "string", "", "", None,
-                  "the URDF's XML text, as ROS passes a robot (instead of urdf; relative mesh paths from the "
-                  "working directory); empty: none", True),
+                  f"the URDF's XML text, as ROS passes a robot (instead of urdf; package://PKG/ meshes from the "
+                  f"ament index, relative ones from {ROBOT_DESCRIPTION_ROOT}); empty: none", True),
+    ParameterSpec(ROBOT_DESCRIPTION_ROOT, "string", "", "", None,
+                  f"the folder {ROBOT_DESCRIPTION}'s relative meshes (and package:// ones of a package the ament "
+                  "index lacks, as PyBullet reads them) resolve from, e.g. the URDF file's folder; empty: the "
+                  "working directory", True),
 )
 
 PLANT_PARAMETERS = (
@@ -72,12 +77,24 @@ PLANT_PARAMETERS = (
                   "/clock ticks per sim second, each with the /perturbation window up to the next: at the "
                   "first state at or after each tick time (so at most control_rate_hz), and also with a "
                   "republished state and the last one", True, exclusive_low=True),
+    ParameterSpec("tf_rate_hz", "double", 100.0, "Hz", (0.0, math.inf),
+                  "/tf (the movable joints' link transforms, for a viewer) per sim second: at the first state at "
+                  "or after each tick time (so at most control_rate_hz), and with the last one; 0: no /tf "
+                  "(/robot_description and /tf_static still go out once)", True),
     ParameterSpec("real_time_factor", "double", 1.0, "sim s per wall s", (0.0, MAX_REAL_TIME_FACTOR),
                   "free mode: sim seconds per wall second the physics keeps; applied at once (the steps due "
                   "at the old pace first)", exclusive_low=True),
     ParameterSpec("encoder_counts_per_rev", "integer", 0, "counts/rev", (0, math.inf),
                   "the published q is quantised as an encoder of this many counts per revolution would give "
                   "it, round(q/Δ)·Δ with Δ = 2π/N (the velocity stays the true one); 0: exact positions", True),
+    ParameterSpec("warn_late_commands", "double", DEFAULT_WARN_LATE_COMMANDS, "", (0.0, 1.0),
+                  "free mode: the status is WARN while more than this fraction of the control periods of the "
+                  "last second of sim time had their command come after the next state; applied at the next "
+                  "status"),
+    ParameterSpec("command_delay_steps", "integer", 0, "physics steps", (0, math.inf),
+                  "fault injection: a command takes effect no earlier than this many physics steps after the "
+                  "state it answers (in lockstep exactly then, as the in-process loop's command_delay_steps); "
+                  "the status WARNs while it is > 0; applied to the commands received from then on"),
     ParameterSpec("coulomb_friction", "double_array", (0.0,), "N·m", (0.0, math.inf),
                   "Coulomb friction F_c: one value (every joint) or one per joint, acting against q̇ at every "
                   "physics step (stick-slip, PyBullet's constraint solver); 0: none", True),
@@ -102,23 +119,29 @@ TRAJECTORY_PARAMETERS = (
 )
 
 # The run-time parameters that act in one stepping mode only.
-_MODE_OF = {"republish_timeout_s": "lockstep", "watchdog_timeout_s": "free", "real_time_factor": "free"}
+_MODE_OF = {"republish_timeout_s": "lockstep", "watchdog_timeout_s": "free", "real_time_factor": "free",
+            "warn_late_commands": "free"}
 
 
-def plant_rates_rule(control_rate_hz: float, physics_rate_hz: float) -> int | str:
-    """Physics steps per control step (a whole number >= 1), or an error string naming both rates."""
+def plant_rates_rule(control_rate_hz: float, physics_rate_hz: float) -> int:
+    """Physics steps per control step (a whole number >= 1); ParameterError naming both rates otherwise."""
     try:
         return physics_steps_per_control_step(control_rate_hz, physics_rate_hz)
     except ValueError as error:
-        return f"physics_rate_hz, control_rate_hz: {error}"
+        raise ParameterError(f"physics_rate_hz, control_rate_hz: {error}") from None
 
 
-def mode_rule(name: str, mode: str) -> str | None:
-    """Why setting `name` at run time would do nothing in `mode`, or None when it acts there."""
+def tf_steps_rule(tf_rate_hz: float, physics_rate_hz: float) -> int:
+    """Physics steps between /tf ticks (0: no /tf); at least 1, so a rate above the physics rate
+    gives /tf with every state."""
+    return 0 if tf_rate_hz == 0.0 else max(1, round(physics_rate_hz / tf_rate_hz))
+
+
+def mode_rule(name: str, mode: str) -> None:
+    """ParameterError when setting `name` at run time would do nothing in `mode` (it acts in the other)."""
     wanted = _MODE_OF.get(name)
-    if wanted is None or wanted == mode:
-        return None
-    return f"{name}: acts in {wanted} mode only, and this plant runs {mode} (mode is read-only)"
+    if wanted is not None and wanted != mode:
+        raise ParameterError(f"{name}: acts in {wanted} mode only, and this plant runs {mode} (mode is read-only)")
 
 
 def scenario_conflict(scenario: str, robot_name: str, source: str) -> str | None:
@@ -137,25 +160,26 @@ def declare_scenario_table(node, table) -> tuple[dict, Scenario]:
     with the robot's name as its default and only choice, so that it reads the truth. ParameterError
     for both sources, an unusable URDF (its one-line reason, naming the file), a scenario that
     conflicts with the URDF, or any value its row refuses."""
-    sources_table = [spec for spec in table if spec.name in ROBOT_SOURCES]
+    sources_table = [spec for spec in table if spec.name in ROBOT_SOURCE_ROWS]
     sources = check_values(sources_table, declare_table(node, sources_table))
-    problem = sources if isinstance(sources, str) else source_problem(sources[URDF], sources[ROBOT_DESCRIPTION])
+    problem = source_problem(sources[URDF], sources[ROBOT_DESCRIPTION], sources[ROBOT_DESCRIPTION_ROOT])
     if problem:
         raise ParameterError(problem)
     source = next((name for name in ROBOT_SOURCES if sources[name]), None)
     scenario = None
     if source is not None:
         try:
-            scenario = scenario_of(**{source: sources[source]})
+            scenario = scenario_of(**{source: sources[source]},
+                                   robot_description_root=sources[ROBOT_DESCRIPTION_ROOT])
         except ValueError as error:  # its message names the file (or robot_description) and the reason
             reason = str(error)
             raise ParameterError(reason if reason.startswith(f"{source}:") else f"{source}: {reason}") from None
     rest = [dataclasses.replace(spec, default=scenario.name, choices=(scenario.name,))
             if scenario is not None and spec.name == "scenario" else spec
-            for spec in table if spec.name not in ROBOT_SOURCES]
+            for spec in table if spec.name not in ROBOT_SOURCE_ROWS]
     declared = declare_table(node, rest)
     problem = None if scenario is None else scenario_conflict(declared["scenario"], scenario.name, source)
-    values = problem or check_values(rest, declared)
-    if isinstance(values, str):
-        raise ParameterError(values)
+    if problem:
+        raise ParameterError(problem)
+    values = check_values(rest, declared)
     return {**sources, **values}, scenario or scenario_of(values["scenario"])

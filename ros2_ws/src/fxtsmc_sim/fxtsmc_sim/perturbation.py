@@ -12,7 +12,9 @@ import math
 
 import numpy as np
 
-WEIGHTS = np.array([0.5, 0.3, 0.2])  # Σ = 1, so |τ_p,i| ≤ a_i
+from fxtsmc_arithmetic.small_linalg import sum_of_squares, weighted_sum
+
+WEIGHTS = (0.5, 0.3, 0.2)  # Σ = 1, so |τ_p,i| ≤ a_i
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -32,9 +34,9 @@ class SmoothPerturbation:
             raise ValueError("SmoothPerturbation.amplitude: expected finite values >= 0, shape (n,)")
         for name in ("frequency", "phase"):
             array = np.array(getattr(self, name), dtype=float)
-            if array.shape != (amplitude.size, WEIGHTS.size) or not np.all(np.isfinite(array)):
+            if array.shape != (amplitude.size, len(WEIGHTS)) or not np.all(np.isfinite(array)):
                 raise ValueError(f"SmoothPerturbation.{name}: expected finite values of shape "
-                                 f"({amplitude.size}, {WEIGHTS.size})")
+                                 f"({amplitude.size}, {len(WEIGHTS)})")
             array.setflags(write=False)
             object.__setattr__(self, name, array)
         amplitude.setflags(write=False)
@@ -43,23 +45,23 @@ class SmoothPerturbation:
     @property
     def bound(self) -> float:
         """δ of Assumption 1: sup_t ‖τ_p(t)‖ ≤ ‖a‖."""
-        return float(np.linalg.norm(self.amplitude))
+        return math.sqrt(sum_of_squares(self.amplitude.tolist()))
 
     def torque(self, t: float) -> np.ndarray:
         """τ_p(t), shape (n,), N·m."""
-        return self.amplitude * (np.sin(self.frequency * t + self.phase) @ WEIGHTS)
+        return self.amplitude * weighted_sum(np.sin(self.frequency * t + self.phase), WEIGHTS)
 
     @classmethod
     def seeded(cls, amplitude, seed: int) -> "SmoothPerturbation":
         """Frequencies uniform in [0.5, 5] rad/s and phases uniform in [0, 2π), from a seed."""
         amplitude = np.asarray(amplitude, dtype=float)
         rng = np.random.default_rng(seed)
-        shape = (amplitude.size, WEIGHTS.size)
+        shape = (amplitude.size, len(WEIGHTS))
         return cls(amplitude, rng.uniform(0.5, 5.0, shape), rng.uniform(0.0, 2.0 * math.pi, shape))
 
     @classmethod
     def zero(cls, n_joints: int) -> "SmoothPerturbation":
-        shape = (n_joints, WEIGHTS.size)
+        shape = (n_joints, len(WEIGHTS))
         return cls(np.zeros(n_joints), np.zeros(shape), np.zeros(shape))
 
 
@@ -78,8 +80,8 @@ def perturbation_table(perturbation, n_steps: int, time_step: float, first_step:
 
     One vectorised call of `perturbation.torque` on the column of times where it broadcasts
     (SmoothPerturbation does); the same floats as calling it at each plant.time (the times are
-    the same products k · time_step, and numpy's stacked matmul gives the per-call results:
-    checked bit for bit over 10 s at 1 kHz and 10 kHz, docs/performance.md). Any other
+    the same products k · time_step, and the weighted sum is elementwise: checked bit for bit over
+    10 s at 1 kHz and 10 kHz, tests/test_closed_loop.py, tests/test_reference_perturbation.py). Any other
     perturbation is called step by step.
     """
     times = np.arange(first_step, first_step + n_steps) * time_step  # the products k · time_step

@@ -36,6 +36,7 @@ import numpy as np
 
 from fxtsmc_robots.quiet_pybullet import pybullet
 from fxtsmc_msgs_py.vectors import float_list, joint_vector
+from fxtsmc_sim.link_poses import LinkTransforms, LinkTree, link_transforms, link_tree
 
 # PyBullet clamps joint speed to 100 rad/s by default; ours must never bind.
 MAX_JOINT_VELOCITY = 1.0e4  # rad/s
@@ -128,6 +129,7 @@ class PyBulletPlant:
         if not (np.isfinite(physics_rate_hz) and physics_rate_hz > 0):
             raise ValueError(f"physics_rate_hz must be a positive number, got {physics_rate_hz!r}")
         self._client = pybullet.connect(pybullet.DIRECT)
+        self._link_tree: LinkTree | None = None  # link_transforms' tree, read on first use
         cid = self._client
         self.time_step = 1.0 / physics_rate_hz
         pybullet.setGravity(0.0, 0.0, -gravity, physicsClientId=cid)
@@ -278,6 +280,14 @@ class PyBulletPlant:
         self._state = None
         self.step_count += 1
         self.time = self.step_count * self.time_step
+
+    def link_transforms(self) -> LinkTransforms:
+        """Every joint's link transform (parent → child, URDF link names) at the true q now, for
+        /tf and /tf_static (fxtsmc_sim.link_poses; the body's tree read once). Reading them
+        changes nothing the next step computes (PyBullet's forward kinematics from q)."""
+        if self._link_tree is None:
+            self._link_tree = link_tree(self._client, self._body)
+        return link_transforms(self._client, self._body, self._link_tree)
 
     def close(self) -> None:
         if self._client is not None and pybullet.isConnected(physicsClientId=self._client):

@@ -100,6 +100,9 @@ def get_scenario(name: str) -> Scenario:
 
 
 # A scenario from any robot row (scenario_from_urdf): the rule, from the URDF's numbers alone.
+DEFAULT_CONTROL_RATE_HZ = 1000.0  # a run's control rate unless told (simulate, bringup, launch): `make demo`'s
+DEFAULT_PHYSICS_RATE_HZ = 10_000.0  # a run's physics rate unless told: 1e-4 s, the paper's Simulink MaxStep
+
 URDF_INITIAL_ERROR_RAD = math.radians(10.0)  # |e_i(0)|, the size of (68); signs −, +, −, +, ...
 URDF_FIRST_AMPLITUDE_RAD = 0.15  # A_i where the range allows (arm3's are 0.20, 0.15, 0.12)
 URDF_LIMIT_MARGIN_RAD = math.radians(15.0)  # every q_d and q(0) at least this far inside the limits

@@ -39,9 +39,9 @@ from trajectory_msgs.msg import JointTrajectory
 
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import wire
-from fxtsmc_msgs_py.node_main import spin_node
-from fxtsmc_msgs_py.parameter_table import check_values, integers_as_floats
-from fxtsmc_msgs_py.reset_epoch import stamp_rule_following_the_plant
+from fxtsmc_node.node_main import spin_node
+from fxtsmc_node.parameter_table import ParameterError, check_values, integers_as_floats
+from fxtsmc_node.reset_epoch import stamp_rule_following_the_plant
 from fxtsmc_sim.node_parameters import TRAJECTORY_PARAMETERS, declare_scenario_table
 
 WARN_PERIOD_S = 2.0
@@ -86,9 +86,10 @@ class TrajectoryNode(Node):
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Validate, then apply from the next clock tick (scenario and the grids are read-only:
         rclpy refuses them before this is called)."""
-        checked = check_values(TRAJECTORY_PARAMETERS, {p.name: p.value for p in parameters})
-        if isinstance(checked, str):
-            return SetParametersResult(successful=False, reason=checked)
+        try:
+            checked = check_values(TRAJECTORY_PARAMETERS, {p.name: p.value for p in parameters})
+        except ParameterError as error:
+            return SetParametersResult(successful=False, reason=str(error))
         self._apply({"window_s": self._window_s, "horizon_s": self._horizon_s, **checked})
         return SetParametersResult(successful=True)
 

@@ -17,15 +17,19 @@ the report says so, leaves out the paper's columns, and takes --scenario NAME in
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import time
+import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 import numpy as np
+import yaml
 
+from fxtsmc_bag.storage import BagError, open_bag
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_msgs_py.foxglove_layout import foxglove_layout
+from fxtsmc_msgs_py.transforms import TOPIC_ROBOT_DESCRIPTION
+from fxtsmc_sim.metrics import SETTLING_TOLERANCE_RAD, MetricsAccumulator
+from fxtsmc_studies.figures import PlotSeries, write_figures
 
 RUN_TOPICS = (fx.TOPIC_DIAGNOSTICS, fx.TOPIC_JOINT_STATES, fx.TOPIC_REFERENCE, fx.TOPIC_PERTURBATION)
 
@@ -42,8 +46,6 @@ def recorded_scenario(path: str) -> str | None:
     """The scenario the bag at `path` says ran: the plant's (else the trajectory's) `scenario`
     parameter in the folder's parameters.yaml; None when there is no such file or entry.
     ReportError for a file that cannot be read."""
-    import yaml
-
     folder = Path(path)
     parameters_file = (folder if folder.is_dir() else folder.parent) / PARAMETERS_FILE
     if not parameters_file.is_file():
@@ -60,6 +62,45 @@ def recorded_scenario(path: str) -> str | None:
     return None
 
 
+def urdf_root_link(urdf_text: str) -> str:
+    """The root link of a URDF's text: the one link no joint has as its child; ReportError otherwise."""
+    try:
+        root = ElementTree.fromstring(urdf_text)
+    except ElementTree.ParseError as error:
+        raise ReportError(f"{TOPIC_ROBOT_DESCRIPTION}: not a URDF ({error})") from None
+    children = {child.get("link") for child in root.iter("child")}
+    roots = [link.get("name") for link in root.findall("link") if link.get("name") not in children]
+    if len(roots) != 1:
+        raise ReportError(f"{TOPIC_ROBOT_DESCRIPTION}: expected one root link, found {roots}")
+    return roots[0]
+
+
+def bag_foxglove_layout(path: str) -> dict:
+    """The Foxglove layout (fxtsmc_msgs_py.foxglove_layout) of the robot a bag recorded: its
+    joints from the first /joint_states, its root link from /robot_description. ReportError
+    for a bag without them (recorded before the plant published /robot_description)."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    try:
+        bag = open_bag(path)
+        found = {}
+        for message in bag.messages((fx.TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION)):
+            found.setdefault(message.topic, message)
+            if len(found) == 2:
+                break
+    except BagError as error:
+        raise ReportError(str(error)) from None
+    missing = [topic for topic in (fx.TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION) if topic not in found]
+    if missing:
+        raise ReportError(f"bag '{path}' has no {' and no '.join(missing)}, which the layout needs (a bag of "
+                          f"fxtsmc bringup records both)")
+    joints = tuple(deserialize_message(found[fx.TOPIC_JOINT_STATES].data, JointState).name)
+    description = deserialize_message(found[TOPIC_ROBOT_DESCRIPTION].data, String).data
+    return foxglove_layout(joints, urdf_root_link(description))
+
+
 def analyse_bag(path: str, plots: Path | None = None, settling_tolerance_rad: float | None = None) -> dict:
     """Metrics (and figures, if `plots`) of the run recorded in the bag at `path`; the settling
     time with `settling_tolerance_rad` (None: the suite's, fxtsmc_sim.metrics)."""
@@ -69,11 +110,7 @@ def analyse_bag(path: str, plots: Path | None = None, settling_tolerance_rad: fl
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import JointTrajectory
 
-    from fxtsmc_sim.metrics import SETTLING_TOLERANCE_RAD, MetricsAccumulator
-    from fxtsmc_tools.bag.storage import BagError, open_bag
-
     tolerance = SETTLING_TOLERANCE_RAD if settling_tolerance_rad is None else settling_tolerance_rad
-    from fxtsmc_tools.figures import PlotSeries, write_figures
 
     start = time.perf_counter()
     try:
@@ -157,54 +194,3 @@ def analyse_bag(path: str, plots: Path | None = None, settling_tolerance_rad: fl
         except OSError as error:
             raise ReportError(f"--plots {plots}: {error.strerror or error}") from None
     return result
-
-
-def main(argv: list[str] | None = None) -> int:
-    from fxtsmc_tools.cli import EXIT_USAGE, add_settling_tolerance_argument, output_folder
-
-    parser = argparse.ArgumentParser(prog="fxtsmc report", description=__doc__.strip().splitlines()[0])
-    parser.add_argument("bag", help="bag folder (rosbag2 layout, MCAP) recorded from the graph")
-    parser.add_argument("--json", action="store_true", help="print one JSON object (the keys of fxtsmc simulate)")
-    parser.add_argument("--plots", type=output_folder, metavar="DIR", help="write Figures 1-8 as PNG files into DIR")
-    parser.add_argument("--scenario", metavar="NAME",
-                        help=f"the scenario that ran, for a bag whose folder has no {PARAMETERS_FILE} "
-                             "(fxtsmc bringup writes it); refused when it contradicts the bag's")
-    add_settling_tolerance_argument(parser)
-    args = parser.parse_args(argv)
-    try:
-        recorded = recorded_scenario(args.bag)
-        if args.scenario is not None:
-            from fxtsmc_sim.scenarios import SCENARIOS
-
-            if args.scenario not in SCENARIOS:
-                raise ReportError(f"--scenario: unknown scenario {args.scenario!r}; "
-                                  f"known: {', '.join(sorted(SCENARIOS))}")
-            if recorded is not None and recorded != args.scenario:
-                raise ReportError(f"--scenario {args.scenario}: the bag says it ran {recorded} "
-                                  f"({Path(args.bag) / PARAMETERS_FILE})")
-        result = analyse_bag(args.bag, args.plots, args.settling_tolerance)
-    except ReportError as error:
-        print(f"fxtsmc report: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
-    scenario = result["scenario"] = result["scenario"] or args.scenario
-    if scenario is None:
-        print(f"fxtsmc report: note: the bag does not say which scenario ran (no {PARAMETERS_FILE} naming it "
-              f"beside the bag); the paper's columns are left out; pass --scenario NAME to name it",
-              file=sys.stderr)
-    if args.json:
-        print(json.dumps(result))
-        return 0
-    from fxtsmc_tools.tables import metrics_table
-
-    title = (f"fxtsmc report: {args.bag}: scenario {scenario or 'not recorded'}, law {result['law']} "
-             f"(switching {result['switching']})")
-    print(metrics_table(result, title=title, paper_columns=scenario == "paper68"))
-    for change in result["law_changes"]:
-        print(f"from t = {change['t_s']:.6g} s: law {change['law']} (switching {change['switching']})")
-    for figure in result.get("figures", []):
-        print(f"figure: {figure}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -31,3 +31,17 @@ fxtsmc_controller:
     # encoder and no velocity sensor, filtered_difference at velocity_filter_hz (docs/sensing.md).
     velocity_source: measured
     velocity_filter_hz: 250.0
+    # The protective stop (fxtsmc_controller/protective_stop.py, docs/reliability.md): past a bound
+    # the controller brakes the arm, its status is ERROR, until ~/reset re-arms it. 0: the
+    # rule (|e_i| bound: 3 × max|e(0)|, at least 0.25 rad; k bound: 100 × the largest torque limit).
+    stop_error_rad: [0.0]
+    stop_k_max: 0.0
+    stop_torque_rate: [.inf]
+    # What a tripped stop commands: brake (τ = −D q̇, D = inertia_bound / (20 control_period_s)) or torque_off.
+    stop_hold: brake
+    # The status's tracking warnings: WARN while the RMS of e over the last second is above
+    # warn_rms_e_rad, or more than warn_rms_rise times the one a second before, or while some
+    # |e_i| of the last second came past warn_error_fraction of its stop_error_rad bound.
+    warn_rms_e_rad: 0.05
+    warn_rms_rise: 10.0
+    warn_error_fraction: 0.2

@@ -1,0 +1,253 @@
+"""`LoopExecutor`: rclpy's single-threaded executor contract with a lighter spin.
+
+rclpy's SingleThreadedExecutor rebuilds its wait set in Python on every wake (filtering every
+entity of every node through its callback group, entering a context manager per handle),
+wraps each callback in a Task, triggers its own guard condition after each callback (so every
+callback costs a second, empty wake), and creates an rcl timer for every timed wait. In a
+lockstep graph that was about half of each node's CPU (docs/performance.md).
+
+This executor keeps the entity lists until a node adds or destroys an entity (rclpy calls
+`wake()` then), waits with the timeout given to rcl_wait itself, and runs each ready callback
+inline, in rclpy's order: timers, subscriptions, guard conditions, clients, services, waitables
+(QoS events). One message is taken per ready subscription per wake, as rclpy does, unless
+`drain`: then every message it holds. With `batch_period_s` it also wakes at most that often,
+so a watcher (a recorder, a monitor) takes the messages of a lockstep run in batches instead of
+waking once per message; they wait in the reader's history meanwhile (its depth must cover the
+period). QoS event handlers (incompatible QoS, lost messages: rare) join a timed wait at most
+every EVENTS_PERIOD_S, which halves the cost of a wake; an event waits in rmw until then, and
+a blocking wait always includes them.
+
+Single-threaded: callback groups are not consulted (every callback runs alone anyway), and a
+callback that is a coroutine function is refused with TypeError (none of the suite's is).
+Tasks from `create_task` (a client future's done callbacks) run after the callbacks.
+
+The rclpy internals this needs (its C wait set, taking a message, firing a timer) are named
+only in `rclpy_internals`, which pins the rclpy version they were written against.
+"""
+
+from __future__ import annotations
+
+import inspect
+import threading
+import time
+
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.task import Task
+
+from fxtsmc_node import rclpy_internals as internals
+
+_BLOCK = -1  # rcl_wait: no timeout
+EVENTS_PERIOD_S = 0.05  # wall; how often a timed wait also waits on QoS events
+WATCHER_BATCH_PERIOD_S = 0.005  # wall; a watcher's wakes (5 messages per topic at 1 kHz)
+
+
+def _timeout_ns(timeout_sec) -> int:
+    """rcl_wait's timeout: None or negative blocks; 0 polls."""
+    if timeout_sec is None or timeout_sec < 0:
+        return _BLOCK
+    return int(timeout_sec * 1e9)
+
+
+class _Entities:
+    """The waitable entities of a set of nodes, gathered once."""
+
+    def __init__(self, nodes, executor_guards) -> None:
+        self.timers, self.subscriptions, self.guards = [], [], []
+        self.clients, self.services, self.waitables = [], [], []
+        for node in nodes:
+            self.timers.extend(node.timers)
+            self.subscriptions.extend(node.subscriptions)
+            self.guards.extend(node.guards)
+            self.clients.extend(node.clients)
+            self.services.extend(node.services)
+            self.waitables.extend(node.waitables)
+        self.executor_guards = [gc for gc in executor_guards if gc is not None]
+        self.n_events = sum(w.get_num_entities().num_events for w in self.waitables)
+
+
+def watcher_executor(**kwargs) -> "LoopExecutor":
+    """The executor of a process that only watches the graph (recorder, bring-up monitor)."""
+    return LoopExecutor(drain=True, batch_period_s=WATCHER_BATCH_PERIOD_S, **kwargs)
+
+
+class LoopExecutor(Executor):
+    """A single-threaded rclpy executor that spins with little Python per wake (see module)."""
+
+    def __init__(self, *, context=None, drain: bool = False, batch_period_s: float = 0.0) -> None:
+        super().__init__(context=context)
+        self._shut_down = False
+        self._loop_tasks: list[Task] = []
+        self._loop_tasks_lock = threading.Lock()
+        self._drain = drain
+        self._batch_period_s = batch_period_s
+        self._woke_at = -float("inf")
+        self._entities: _Entities | None = None
+        self._events_at = -float("inf")  # when a wait last included the QoS events
+
+    def wake(self) -> None:
+        """An entity was added or destroyed (or the executor is asked to look again)."""
+        self._entities = None
+        super().wake()
+
+    def add_node(self, node) -> bool:
+        self._entities = None
+        return super().add_node(node)
+
+    def remove_node(self, node) -> None:
+        self._entities = None
+        super().remove_node(node)
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        self._shut_down = True
+        return super().shutdown(timeout_sec)
+
+    def create_task(self, callback, *args, **kwargs) -> Task:
+        """A task run once after the callbacks of a wake (rclpy's contract)."""
+        task = Task(callback, args, kwargs, executor=self)
+        with self._loop_tasks_lock:
+            self._loop_tasks.append(task)
+        Executor.wake(self)  # wake the spin; the entities are unchanged
+        return task
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        """Wait up to `timeout_sec` (None: forever) and run every callback that is ready."""
+        if self._shut_down:
+            return
+        context = self.context
+        if not context.ok():
+            raise ExternalShutdownException()
+        now = time.monotonic()
+        if self._batch_period_s:
+            pause = self._woke_at + self._batch_period_s - now
+            if pause > 0.0:
+                time.sleep(pause if timeout_sec is None or timeout_sec < 0 else min(pause, timeout_sec))
+                now = time.monotonic()
+        timeout_ns = _timeout_ns(timeout_sec)
+        with_events = timeout_ns == _BLOCK or now - self._events_at >= EVENTS_PERIOD_S
+        try:
+            wait_set, entities = self._wait_set(with_events)
+        except InvalidHandle:  # an entity was destroyed without a wake(): gather them again
+            self._entities = None
+            wait_set, entities = self._wait_set(with_events)
+        if with_events:
+            self._events_at = now
+        try:
+            internals.wait(wait_set, timeout_ns)
+            if self._shut_down:
+                return
+            if not context.ok():
+                raise ExternalShutdownException()
+            self._dispatch(entities, wait_set, with_events)
+            self._run_tasks()
+        except Exception as error:
+            if isinstance(error, ExternalShutdownException) or context.ok():
+                raise
+            raise ExternalShutdownException() from error  # the context went down under a call
+        self._woke_at = time.monotonic()
+
+    def spin_once_until_future_complete(self, future, timeout_sec=None) -> None:
+        future.add_done_callback(lambda _: self.wake())
+        self.spin_once(getattr(timeout_sec, "timeout", timeout_sec))
+
+    def _wait_set(self, with_events: bool):
+        if self._entities is None:
+            self._entities = _Entities(self.get_nodes(), internals.executor_guard_conditions(self))
+        entities = self._entities
+        wait_set = internals.wait_set(
+            entities.subscriptions, entities.guards + entities.executor_guards, entities.timers,
+            entities.clients, entities.services, entities.n_events if with_events else 0,
+            self.context)
+        if with_events:
+            for waitable in entities.waitables:
+                waitable.add_to_wait_set(wait_set)
+        return wait_set, entities
+
+    def _dispatch(self, entities: _Entities, wait_set, with_events: bool) -> None:
+        ready = internals.ready_pointers(wait_set)
+        # Waitables are asked while the wait set is alive (is_ready reads it).
+        waitables = [w for w in entities.waitables if w.is_ready(wait_set)] if with_events else []
+        for kind, group, run in (("timer", entities.timers, _run_timer),
+                                 ("subscription", entities.subscriptions, self._run_subscription),
+                                 ("guard_condition", entities.guards, _run_guard_condition),
+                                 ("client", entities.clients, self._run_client),
+                                 ("service", entities.services, _run_service)):
+            pointers = ready[kind]
+            if not pointers:
+                continue
+            for entity in group:
+                try:
+                    if internals.pointer(entity) in pointers:
+                        run(entity)
+                except InvalidHandle:  # destroyed by an earlier callback of this wake
+                    continue
+        for waitable in waitables:
+            _run_to_completion(waitable.execute(waitable.take_data()))
+
+    def _run_subscription(self, sub) -> None:
+        while True:
+            taken = internals.take_message(sub)
+            if taken is None:
+                return
+            if internals.takes_message_info(sub):
+                _no_coroutine(sub.callback(*taken))
+            else:
+                _no_coroutine(sub.callback(taken[0]))
+            if not self._drain:
+                return
+
+    def _run_client(self, cli) -> None:
+        header, response = internals.take_response(cli)
+        if header is None:
+            return
+        try:
+            future = cli.get_pending_request(header.request_id.sequence_number)
+        except KeyError:  # the request was cancelled
+            return
+        internals.set_future_executor(future, self)
+        future.set_result(response)
+
+    def _run_tasks(self) -> None:
+        """Tasks from create_task (e.g. a future's done callbacks), each run once."""
+        with self._loop_tasks_lock:
+            tasks, self._loop_tasks = self._loop_tasks, []
+        for task in tasks:
+            if not task.done():
+                task()
+        with self._loop_tasks_lock:  # a task that awaits something stays for the next wake
+            self._loop_tasks[:0] = [t for t in tasks if not t.done()]
+
+
+def _run_timer(tmr) -> None:
+    if tmr.is_ready():  # rclpy checks too: a cancelled timer can show up ready
+        internals.call_timer(tmr)
+        _no_coroutine(tmr.callback())
+
+
+def _run_guard_condition(gc) -> None:
+    if gc.callback is not None:
+        _no_coroutine(gc.callback())
+
+
+def _run_service(srv) -> None:
+    request, header = internals.take_request(srv)
+    if header is not None:
+        srv.send_response(_no_coroutine(srv.callback(request, srv.srv_type.Response())), header)
+
+
+def _no_coroutine(result):
+    """A callback's result, unless it is a coroutine (an async callback): TypeError."""
+    if inspect.iscoroutine(result):
+        result.close()
+        raise TypeError("LoopExecutor runs plain callbacks; an async callback needs rclpy's executors "
+                        "(FXTSMC_EXECUTOR=single)")
+    return result
+
+
+def _run_to_completion(coroutine) -> None:
+    """Drive a coroutine that does not really wait (a waitable's execute)."""
+    try:
+        coroutine.send(None)
+    except StopIteration:
+        return
+    raise RuntimeError("LoopExecutor: a waitable's execute() awaited something; not supported")

@@ -1,0 +1,5 @@
+import sys
+
+from fxtsmc_ros2cli.main import main
+
+sys.exit(main())
