@@ -3,8 +3,11 @@ lockstep, control 1 kHz, physics 10 kHz, 10 s, no bag) three ways: without a vie
 `--view` and a client connected that reads the page's stream without rendering it (a WebSocket
 from this script, the page's Origin); with `--view` and the page rendered by headless chromium
 (software WebGL), whose CPU time is read from /proc. Prints the steps/s of each and the ratios.
+With `--mode free` the same three ways free-running at real time (20 s of paper68): the late
+commands, the command latency p99 and the watchdog trips of each. The ways are interleaved, a
+round each; the ratios are of sums (steps/s) and medians (late commands).
 
-    source env.sh && python benchmarks/view_bench.py [--rounds N]
+    source env.sh && python benchmarks/view_bench.py [--rounds N] [--mode lockstep|free]
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import json
 import os
 import re
 import socket
+import statistics
 import subprocess
 import threading
 import time
@@ -70,10 +74,12 @@ def reader(port: int, stop: threading.Event, counts: list) -> None:
                 return
 
 
-def run(view: str | None, domain: int) -> dict:
+def run(view: str | None, domain: int, mode: str = "lockstep") -> dict:
     port = free_port()
+    free = ["--mode", "free", "--real-time-factor", "1.0", "--duration", "20", "--json"] if mode == "free" else [
+        "--duration", "10"]
     argv = ["fxtsmc", "bringup", "--scenario", "paper68", "--control-rate", "1000", "--physics-rate", "10000",
-            "--duration", "10", "--no-record", "--domain", str(domain)] + (["--view", str(port)] if view else [])
+            *free, "--no-record", "--domain", str(domain)] + (["--view", str(port)] if view else [])
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     stop, counts, extra = threading.Event(), [0], {}
     helper = driver = None
@@ -106,10 +112,19 @@ def run(view: str | None, domain: int) -> dict:
         extra["browser_cpu_s"] = cpu_seconds(browser) - extra.pop("browser_cpu_start")
         driver.quit()
     stop.set()
-    match = STEPS.search(out)
-    if process.returncode != 0 or match is None:
+    if process.returncode != 0:
         raise RuntimeError(f"{argv}: exit {process.returncode}\n{out[-2000:]}\n{err[-2000:]}")
-    result = {"view": view or "none", "run_wall_s": float(match.group(1)), "steps_per_s": int(match.group(2)), **extra}
+    if mode == "free":
+        facts = json.loads(out)
+        result = {"view": view or "none", "run_wall_s": facts["run_wall_time_s"],
+                  "late_commands": facts["late_commands"], "latency_p99_ms": facts["command_latency_s"]["p99"] * 1e3,
+                  "watchdog_trips": facts["watchdog_trips"], **extra}
+    else:
+        match = STEPS.search(out)
+        if match is None:
+            raise RuntimeError(f"{argv}: no steps/s in its output\n{out[-2000:]}")
+        result = {"view": view or "none", "run_wall_s": float(match.group(1)), "steps_per_s": int(match.group(2)),
+                  **extra}
     if view == "client":
         result["messages_read"] = counts[0]
     if "browser_cpu_s" in result:
@@ -121,10 +136,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "221")))
+    parser.add_argument("--mode", choices=("lockstep", "free"), default="lockstep")
     args = parser.parse_args()
-    results = [run(view, args.domain) for _ in range(args.rounds) for view in (None, "client", "chromium")]
+    results = [run(view, args.domain, args.mode) for _ in range(args.rounds) for view in (None, "client", "chromium")]
     for result in results:
-        print(json.dumps(result))
+        print(json.dumps(result), flush=True)
+    if args.mode == "free":
+        for view in ("none", "client", "chromium"):
+            runs = [r for r in results if r["view"] == view]
+            late = [r["late_commands"] for r in runs]
+            print(f"{view}: late commands median {statistics.median(late):.2%} "
+                  f"(each: {', '.join(f'{x:.2%}' for x in late)}), latency p99 median "
+                  f"{statistics.median(r['latency_p99_ms'] for r in runs):.3f} ms, watchdog trips "
+                  f"{sum(r['watchdog_trips'] for r in runs)}")
+        return
     for view in ("client", "chromium"):
         base = [r["steps_per_s"] for r in results if r["view"] == "none"]
         with_view = [r["steps_per_s"] for r in results if r["view"] == view]

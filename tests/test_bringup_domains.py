@@ -9,6 +9,7 @@ wrong metrics: each controller answered both plants.
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -122,3 +123,17 @@ def test_a_bad_domain_is_a_usage_error(ros_env):
     assert done.returncode == 2
     assert "a ROS domain ID is 0-232, got 300" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_a_refused_bringup_never_names_the_holder_before_the_one_that_holds_the_lock(tmp_path):
+    """The lock file still names the previous holder (exited) until the new one has written its
+    line: that stale line is not the holder; a live holder's line is."""
+    from fxtsmc_bringup import domains
+
+    exited = subprocess.Popen([sys.executable, "-c", "pass"])
+    exited.wait()
+    (tmp_path / "7.lock").write_text(f"PID {exited.pid}: fxtsmc bringup --scenario paper68")
+    assert domains.holder_of(7, tmp_path) == "a process that has not said who it is yet"
+    alive = f"PID {os.getpid()}: fxtsmc bringup --scenario paper69"
+    (tmp_path / "7.lock").write_text(alive)
+    assert domains.holder_of(7, tmp_path) == alive

@@ -9,13 +9,10 @@ with no trailing bytes, the channels carrying Jazzy's type hashes and the publis
 
 from __future__ import annotations
 
-import json
-import shutil
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +22,7 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from helpers.domains import fresh_domain_id
+from helpers.foxglove import PANDA_URDF_PATH, decode_with_foxglove
 from helpers.processes import terminate
 from helpers.waiting import spin_until
 from fxtsmc_msgs_py import transforms as tf
@@ -34,26 +32,11 @@ from fxtsmc_robots.quiet_pybullet import pybullet
 from fxtsmc_robots.urdf_robot import viewer_description
 from fxtsmc_sim.link_poses import link_transforms, link_tree
 
-JS = Path(__file__).resolve().parent / "js"
-DECODE = JS / "decode_bag.mjs"
 RECORD = [sys.executable, "-m", "fxtsmc_bag", "record"]  # what our `ros2 bag` runs
 TF_COUNT = 20
 TF_PERIOD_NS = 10_000_000
 STATIC_STAMP_NS = 0
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
-PANDA_URDF_PATH = IIWA7_URDF_PATH.parents[1] / "franka_panda" / "panda.urdf"
-
-
-def decode_with_foxglove(mcap_path: Path, *topics: str) -> dict:
-    """What tests/js/decode_bag.mjs prints for the file: {"channels": [...], "messages": [...]}."""
-    if not (JS / "node_modules" / "@mcap" / "core").is_dir():
-        pytest.fail(f"{JS}/node_modules is missing: `make build` installs it (npm ci in tests/js)")
-    node = shutil.which("node")
-    assert node, "node (>= 20) is needed to run Foxglove's decoders"
-    result = subprocess.run([node, str(DECODE), str(mcap_path), *topics], capture_output=True, text=True,
-                            timeout=120)
-    assert result.returncode == 0, result.stderr
-    return json.loads(result.stdout)
 
 
 def _arm3_tf_messages() -> list[TFMessage]:

@@ -10,7 +10,8 @@ In a real browser (Debian's chromium, headless, software WebGL; `@pytest.mark.br
 with the reason where chromium or its driver is missing), against a real free-running graph: the
 page loads with every other host unreachable (offline), the canvas shows the arm and its pixels
 change as the joints move, a gain typed into the page reaches `ros2 param get` and the
-controller's diagnostics at the step the page names, a refused value shows the node's reason.
+controller's diagnostics at the step the page names, a refused value shows the node's reason; the
+page's Reset resets the plant (a new epoch) and its real-time factor reaches the plant's parameter.
 With FXTSMC_VIEW_SCREENSHOTS=DIR the test writes its screenshot there (`make view-screenshots`).
 """
 
@@ -29,7 +30,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import spin_until, terminate
+from helpers.foxglove import PANDA_URDF_PATH
+from helpers.processes import terminate
+from helpers.waiting import spin_until
 from fxtsmc_bringup.view_model import (SlidingWindow, UrdfKinematics, gate, missing_meshes, parameter_text,
                                        parameter_value)
 from fxtsmc_robots.arm3 import ARM3_URDF_PATH
@@ -38,7 +41,6 @@ from fxtsmc_robots.quiet_pybullet import pybullet
 from fxtsmc_robots.urdf_robot import viewer_description
 from fxtsmc_sim.link_poses import link_transforms, link_tree
 
-PANDA_URDF_PATH = IIWA7_URDF_PATH.parents[1] / "franka_panda" / "panda.urdf"
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 NO_BROWSER = ("Debian's chromium and chromium-driver are not installed (README, set-up: "
               "apt-get install -y chromium chromium-driver)")
@@ -260,7 +262,7 @@ def free_graph(probe, ros_env, tmp_path):
 
     from fxtsmc_bringup.plan import BringupPlan, node_commands, nodes_params_yaml, params_file_for
     from fxtsmc_msgs_py import interface as fx
-    from test_graph_lockstep import call
+    from helpers.graph import call
 
     node, executor = probe
     plan = BringupPlan(scenario="paper68", mode="free", duration_s=120.0, control_rate_hz=1000.0,
@@ -317,7 +319,7 @@ def test_in_a_browser_the_arm_moves_and_a_gain_typed_in_reaches_the_controller(p
     from std_msgs.msg import Float64MultiArray
 
     from fxtsmc_msgs_py import interface as fx
-    from test_graph_lockstep import get_double_array
+    from helpers.graph import get_double_array
 
     node, executor = probe
     url, view_log, _ = view
@@ -368,6 +370,39 @@ def test_in_a_browser_the_arm_moves_and_a_gain_typed_in_reaches_the_controller(p
         assert len(accepted) == 1 and float(accepted[0]) < at_s, (accepted, at_s)
         assert all(d["gain_updates"][0] == 0 for d in diagnostics if d["t"][0] <= float(accepted[0]) + 1e-9)
         assert not [d["t"][0] for d in diagnostics if float(accepted[0]) + 1e-9 < d["t"][0] < at_s - 1e-9]
+    finally:
+        driver.quit()
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER), reason=NO_BROWSER)
+def test_in_a_browser_reset_and_the_real_time_factor_reach_the_plant(ros_env, view, free_graph):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    url, _, _ = view
+    driver = chromium()
+    try:
+        driver.get(url)
+        assert wait_for(lambda: "t = " in page_text(driver) and "Reset" in page_text(driver)), page_text(driver)
+        reset = driver.find_element(By.XPATH, "//button[contains(normalize-space(), '~/reset')]")
+        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", reset)
+        reset.click()
+        # the plant's own answer to ~/reset, as the page shows it
+        assert wait_for(lambda: "reset: paper68 reset to t = 0 (epoch 1)" in page_text(driver)), page_text(driver)[-2000:]
+        field = driver.find_element(By.XPATH, "//label[contains(normalize-space(), 'real-time factor')]"
+                                              "/following::input[1]")
+        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", field)
+        field.send_keys(Keys.CONTROL, "a")
+        field.send_keys("0.5", Keys.TAB)
+
+        def plant_rtf() -> str:
+            got = subprocess.run(["ros2", "param", "get", "/fxtsmc_plant", "real_time_factor"], env=ros_env,
+                                 capture_output=True, text=True, timeout=DEADLINE_S)
+            return got.stdout.strip()
+
+        assert wait_for(lambda: plant_rtf() == "Double value is: 0.5", 60, 1.0), plant_rtf()
+        assert wait_for(lambda: "real-time factor set" in page_text(driver)), page_text(driver)[-2000:]
     finally:
         driver.quit()
 
@@ -478,7 +513,7 @@ def test_a_stopped_view_delays_no_reset_and_no_shutdown(probe, ros_env, view, fr
 
     from std_srvs.srv import Trigger
 
-    from test_graph_lockstep import call
+    from helpers.graph import call
 
     node, executor = probe
     url, view_log, view_process = view

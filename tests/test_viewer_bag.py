@@ -28,7 +28,7 @@ from std_msgs.msg import Float64MultiArray, String
 from tf2_msgs.msg import TFMessage
 
 from conftest import fresh_domain_id, spin_until, terminate
-from test_foxglove_decode import PANDA_URDF_PATH, decode_with_foxglove
+from helpers.foxglove import PANDA_URDF_PATH, decode_with_foxglove
 from fxtsmc_bag.storage import open_bag
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_msgs_py import transforms as tf

@@ -37,7 +37,7 @@ LOCK_FOLDER = Path(tempfile.gettempdir()) / "fxtsmc-domains"
 
 _held_locks: dict[int, int] = {}  # domain -> open lock file: a domain is ours while this process lives
 HOLDER_LINE_CHARS = 160  # of the holder's command line kept in the lock file
-HOLDER_WAIT_S = 0.5  # how long a refused bring-up waits for the holder's line in the lock file
+HOLDER_WAIT_S = 2.0  # how long a refused bring-up waits for the holder's line in the lock file
 
 
 class DomainTaken(RuntimeError):
@@ -104,16 +104,30 @@ def _write_holder(fd: int) -> None:
 
 
 def holder_of(domain_id: int, folder: Path = LOCK_FOLDER) -> str:
-    """Who holds the domain's lock, as its file says (waiting a moment for a holder just starting)."""
+    """Who holds the domain's lock, as its file says, waiting a moment for a holder just starting:
+    until it has written its line, the file is empty or still names the holder before it, which
+    has exited (the kernel dropped its lock), and that line is not taken for the holder's."""
     deadline = time.monotonic() + HOLDER_WAIT_S
     while True:
         try:
             text = (folder / f"{domain_id}.lock").read_text().strip()
         except OSError:
             text = ""
-        if text or time.monotonic() > deadline:
-            return text or "a process that has not said who it is yet"
+        if (text and _names_a_live_process(text)) or time.monotonic() > deadline:
+            return text if text and _names_a_live_process(text) else "a process that has not said who it is yet"
         time.sleep(0.01)
+
+
+def _names_a_live_process(line: str) -> bool:
+    """Whether a holder's line ("PID n: command") names a process that exists."""
+    try:
+        pid = int(line.split(":", 1)[0].removeprefix("PID "))
+        os.kill(pid, 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:  # another user's process: it exists
+        return True
+    return True
 
 
 def hold_domain(domain_id: int, folder: Path = LOCK_FOLDER) -> None:
