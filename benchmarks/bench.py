@@ -63,6 +63,9 @@ of one graph run), FXTSMC_BENCH_FREE_ROUNDS (i; 3). FXTSMC_BENCH_ONLY=free runs 
 one lockstep run for its RMSE reference); FXTSMC_BENCH_ONLY=arithmetic runs (j) alone;
 FXTSMC_BENCH_ONLY=viewers runs (k) alone (benchmarks/bench_viewers.py: the recorded lockstep graph
 with /tf at 100 Hz and off, steps/s and the bag's size per sim second).
+(l) Intra-process delivery in the composed graph on and off, against the in-process loop, lockstep
+and free-running at real time (benchmarks/bench_intra_process.py), printed last;
+FXTSMC_BENCH_ONLY=intra runs it alone.
 """
 
 from __future__ import annotations
@@ -706,6 +709,10 @@ def main() -> int:
         _save(result)
         print(f"free runs: {FREE_ROUNDS} rounds of {', '.join(FREE_RUNS)}", flush=True)
         result["free"] = _free_section(env, workdir, {"explicit": result["graph"]["runs"][DEMO_RUN]["last_run"]})
+        _save(result)
+        from bench_intra_process import measure_intra_process
+
+        result["intra_process"] = measure_intra_process(env)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     graph, big, small = recorder["graph"], recorder["ten_minutes"], recorder["small_bag"]
@@ -729,6 +736,9 @@ def main() -> int:
     print(f"  report peak memory {big['report_peak_rss_mb']:.0f} MB on it, {small['report_peak_rss_mb']:.0f} MB "
           f"on a {small['messages']}-message bag")
     _print_free(result["free"])
+    from bench_intra_process import print_intra_process
+
+    print_intra_process(result["intra_process"])
     result["machine"]["load_average_at_end"] = os.getloadavg()
     _save(result)
     print("wrote bench.json")
@@ -765,6 +775,15 @@ if __name__ == "__main__":
         viewers = measure_viewers(viewer_env)
         print_viewers(viewers)
         Path("bench_viewers.json").write_text(json.dumps(viewers, indent=2) + "\n")
+        sys.exit(0)
+    if only == "intra":
+        from bench_intra_process import measure_intra_process, print_intra_process
+
+        intra_env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        intra_env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+        intra = measure_intra_process(intra_env)
+        print_intra_process(intra)
+        Path("bench_intra_process.json").write_text(json.dumps(intra, indent=2) + "\n")
         sys.exit(0)
     if only == "arithmetic":
         from bench_arithmetic import measure_arithmetic, print_arithmetic

@@ -3,8 +3,10 @@ lockstep, control 1 kHz, physics 10 kHz, 10 s, no bag) three ways: without a vie
 `--view` and a client connected that reads the page's stream without rendering it (a WebSocket
 from this script, the page's Origin); with `--view` and the page rendered by headless chromium
 (software WebGL), whose CPU time is read from /proc. Prints the steps/s of each and the ratios.
-With `--mode free` the same three ways free-running at real time (20 s of paper68): the late
-commands, the command latency p99 and the watchdog trips of each. The ways are interleaved, a
+With `--mode free` the same three ways free-running as the README's interactive command runs
+(real-time factor 0.5; 20 s of paper68): the late commands, the command latency p99, the
+watchdog trips and any protective stop of each (a run the controller stopped, exit 4, counts
+with the figures up to its stop). The ways are interleaved, a
 round each; the ratios are of sums (steps/s) and medians (late commands).
 
     source env.sh && python benchmarks/view_bench.py [--rounds N] [--mode lockstep|free]
@@ -76,7 +78,7 @@ def reader(port: int, stop: threading.Event, counts: list) -> None:
 
 def run(view: str | None, domain: int, mode: str = "lockstep") -> dict:
     port = free_port()
-    free = ["--mode", "free", "--real-time-factor", "1.0", "--duration", "20", "--json"] if mode == "free" else [
+    free = ["--mode", "free", "--real-time-factor", "0.5", "--duration", "20", "--json"] if mode == "free" else [
         "--duration", "10"]
     argv = ["fxtsmc", "bringup", "--scenario", "paper68", "--control-rate", "1000", "--physics-rate", "10000",
             *free, "--no-record", "--domain", str(domain)] + (["--view", str(port)] if view else [])
@@ -112,13 +114,14 @@ def run(view: str | None, domain: int, mode: str = "lockstep") -> dict:
         extra["browser_cpu_s"] = cpu_seconds(browser) - extra.pop("browser_cpu_start")
         driver.quit()
     stop.set()
-    if process.returncode != 0:
+    if process.returncode not in ((0, 4) if mode == "free" else (0,)):
         raise RuntimeError(f"{argv}: exit {process.returncode}\n{out[-2000:]}\n{err[-2000:]}")
     if mode == "free":
         facts = json.loads(out)
         result = {"view": view or "none", "run_wall_s": facts["run_wall_time_s"],
                   "late_commands": facts["late_commands"], "latency_p99_ms": facts["command_latency_s"]["p99"] * 1e3,
-                  "watchdog_trips": facts["watchdog_trips"], **extra}
+                  "watchdog_trips": facts["watchdog_trips"],
+                  "stopped_at_s": facts.get("protective_stop", {}).get("stop_t"), **extra}
     else:
         match = STEPS.search(out)
         if match is None:
@@ -148,7 +151,8 @@ def main() -> None:
             print(f"{view}: late commands median {statistics.median(late):.2%} "
                   f"(each: {', '.join(f'{x:.2%}' for x in late)}), latency p99 median "
                   f"{statistics.median(r['latency_p99_ms'] for r in runs):.3f} ms, watchdog trips "
-                  f"{sum(r['watchdog_trips'] for r in runs)}")
+                  f"{sum(r['watchdog_trips'] for r in runs)}, protective stops "
+                  f"{sum(r['stopped_at_s'] is not None for r in runs)}")
         return
     for view in ("client", "chromium"):
         base = [r["steps_per_s"] for r in results if r["view"] == "none"]

@@ -2,9 +2,10 @@
 and plant nodes composed in one process, as a ROS 2 component container holds nodes (docs/architecture.md).
 
 Still three nodes, with their own names, parameters, services and topics: every `ros2` verb and
-every bag looks as with three processes. One executor spins them in one thread, so a lockstep
-step runs plant → controller → plant without waking another process, and their messages to each
-other take Fast DDS's intra-process path instead of shared memory between processes.
+every bag looks as with three processes. One executor spins them in one thread and hands their
+messages to each other in-process (fxtsmc_node.intra_process; FXTSMC_INTRA_PROCESS=off: over
+DDS), so a lockstep step runs plant → controller → plant in one wake; every other reader still
+gets each message over DDS.
 
 Parameters: a `--params-file` holds a section per node (`fxtsmc_plant:`, `fxtsmc_trajectory:`,
 `fxtsmc_controller:`, or `/**:` for all); a `-p NAME:=VALUE` reaches every node of the process

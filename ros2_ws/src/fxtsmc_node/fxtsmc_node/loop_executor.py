@@ -17,6 +17,11 @@ period). QoS event handlers (incompatible QoS, lost messages: rare) join a timed
 every EVENTS_PERIOD_S, which halves the cost of a wake; an event waits in rmw until then, and
 a blocking wait always includes them.
 
+With `intra_process` (fxtsmc_node.intra_process; the composed graph's), a message one of its nodes
+publishes reaches the subscriptions of its other nodes in the same wake, after the callback that
+published it, and the DDS copy those subscriptions take later is dropped; while local
+deliveries are pending the next wait only polls.
+
 Single-threaded: callback groups are not consulted (every callback runs alone anyway), and a
 callback that is a coroutine function is refused with TypeError (none of the suite's is).
 Tasks from `create_task` (a client future's done callbacks) run after the callbacks.
@@ -33,9 +38,11 @@ import time
 
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.qos import HistoryPolicy
 from rclpy.task import Task
 
 from fxtsmc_node import rclpy_internals as internals
+from fxtsmc_node.intra_process import IntraProcess
 
 _BLOCK = -1  # rcl_wait: no timeout
 EVENTS_PERIOD_S = 0.05  # wall; how often a timed wait also waits on QoS events
@@ -74,8 +81,10 @@ def watcher_executor(**kwargs) -> "LoopExecutor":
 class LoopExecutor(Executor):
     """A single-threaded rclpy executor that spins with little Python per wake (see module)."""
 
-    def __init__(self, *, context=None, drain: bool = False, batch_period_s: float = 0.0) -> None:
+    def __init__(self, *, context=None, drain: bool = False, batch_period_s: float = 0.0,
+                 intra_process: bool = False) -> None:
         super().__init__(context=context)
+        self.intra_process = IntraProcess() if intra_process else None
         self._shut_down = False
         self._loop_tasks: list[Task] = []
         self._loop_tasks_lock = threading.Lock()
@@ -123,7 +132,7 @@ class LoopExecutor(Executor):
             if pause > 0.0:
                 time.sleep(pause if timeout_sec is None or timeout_sec < 0 else min(pause, timeout_sec))
                 now = time.monotonic()
-        timeout_ns = _timeout_ns(timeout_sec)
+        timeout_ns = 0 if self.intra_process is not None and self.intra_process.pending else _timeout_ns(timeout_sec)
         with_events = timeout_ns == _BLOCK or now - self._events_at >= EVENTS_PERIOD_S
         try:
             wait_set, entities = self._wait_set(with_events)
@@ -139,6 +148,8 @@ class LoopExecutor(Executor):
             if not context.ok():
                 raise ExternalShutdownException()
             self._dispatch(entities, wait_set, with_events)
+            if self.intra_process is not None:
+                self.intra_process.run(self._run_local)
             self._run_tasks()
         except Exception as error:
             if isinstance(error, ExternalShutdownException) or context.ok():
@@ -152,7 +163,13 @@ class LoopExecutor(Executor):
 
     def _wait_set(self, with_events: bool):
         if self._entities is None:
-            self._entities = _Entities(self.get_nodes(), internals.executor_guard_conditions(self))
+            nodes = self.get_nodes()
+            self._entities = _Entities(nodes, internals.executor_guard_conditions(self))
+            if self.intra_process is not None:
+                self.intra_process.connect(
+                    [publisher for node in nodes for publisher in node.publishers], self._entities.subscriptions,
+                    takes_message_info=internals.takes_message_info,
+                    is_keep_all=lambda sub: sub.qos_profile.history == HistoryPolicy.KEEP_ALL)
         entities = self._entities
         wait_set = internals.wait_set(
             entities.subscriptions, entities.guards + entities.executor_guards, entities.timers,
@@ -189,12 +206,22 @@ class LoopExecutor(Executor):
             taken = internals.take_message(sub)
             if taken is None:
                 return
+            if self.intra_process is not None and self.intra_process.is_copy(sub, taken[0]):
+                continue  # the DDS copy of a message delivered in this process: taken, not run
             if internals.takes_message_info(sub):
                 _no_coroutine(sub.callback(*taken))
             else:
                 _no_coroutine(sub.callback(taken[0]))
             if not self._drain:
                 return
+
+    @staticmethod
+    def _run_local(sub, message) -> None:
+        """A message delivered in this process (intra_process), to its subscription's callback."""
+        try:
+            _no_coroutine(sub.callback(message))
+        except InvalidHandle:  # destroyed meanwhile
+            pass
 
     def _run_client(self, cli) -> None:
         header, response = internals.take_response(cli)

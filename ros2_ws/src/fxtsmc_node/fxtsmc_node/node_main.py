@@ -5,7 +5,8 @@ SIGINT and SIGTERM stop a node cleanly, with exit code 0: it flushes its reliabl
 is ignored.
 
 The nodes spin LoopExecutor (fxtsmc_node.loop_executor: rclpy's executor contract with a
-lighter spin). FXTSMC_EXECUTOR=single spins rclpy's SingleThreadedExecutor instead. (rclpy's
+lighter spin); nodes composed in one process take each other's messages in-process
+(fxtsmc_node.intra_process; FXTSMC_INTRA_PROCESS=off: over DDS, as between processes). FXTSMC_EXECUTOR=single spins rclpy's SingleThreadedExecutor instead. (rclpy's
 C++ EventsExecutor lost loop messages in our lockstep run and is not offered: docs/performance.md.)
 """
 
@@ -23,6 +24,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from fxtsmc_arithmetic.pinning import pin_this_process
+from fxtsmc_node import intra_process as local_delivery
 from fxtsmc_node.dds_transport import TransportError, init_rclpy
 from fxtsmc_node.loop_executor import LoopExecutor
 from fxtsmc_node.parameter_table import ParameterError
@@ -34,12 +36,14 @@ EXIT_BAD_PARAMETER = 2  # a parameter refused at start-up (as a command-line usa
 FLUSH_TIMEOUT_S = 2.0  # wall; at stop, the longest wait for subscribers to acknowledge (a dead one)
 
 
-def make_executor():
-    """The executor the nodes spin: LoopExecutor, or the one FXTSMC_EXECUTOR names."""
+def make_executor(intra_process: bool = False):
+    """The executor the nodes spin: LoopExecutor (delivering the messages of the nodes it spins
+    to each other in-process with `intra_process`: fxtsmc_node.intra_process), or the one
+    FXTSMC_EXECUTOR names."""
     choice = os.environ.get("FXTSMC_EXECUTOR", DEFAULT_EXECUTOR)
     if choice not in EXECUTORS:
         raise ValueError(f"FXTSMC_EXECUTOR: expected one of {sorted(EXECUTORS)}, got {choice!r}")
-    return EXECUTORS[choice]()
+    return LoopExecutor(intra_process=intra_process) if choice == "loop" else EXECUTORS[choice]()
 
 
 class StopRequest:
@@ -111,6 +115,11 @@ def spin_nodes(node_classes, args=None) -> None:
     except ValueError as error:
         print(f"{names[0]}: {error}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER) from None
+    try:  # nodes composed in one process take each other's messages in-process, unless switched off
+        intra_process = len(node_classes) > 1 and local_delivery.enabled()
+    except ValueError as error:
+        print(f"{names[0]}: {error}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_PARAMETER) from None
     stop = stop_on_signals()
     try:
         init_rclpy(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -122,7 +131,7 @@ def spin_nodes(node_classes, args=None) -> None:
     try:
         for node_class in node_classes:
             nodes.append(node_class())
-        executor = make_executor()
+        executor = make_executor(intra_process)
         for node in nodes:
             executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
