@@ -764,27 +764,27 @@ def free_only() -> int:
     return 0
 
 
+def section_only(measure, show, json_name: str) -> int:
+    """One graph section alone (FXTSMC_BENCH_ONLY): measured in a local domain, printed, written."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+    section = measure(env)
+    show(section)
+    Path(json_name).write_text(json.dumps(section, indent=2) + "\n")
+    return 0
+
+
 if __name__ == "__main__":
     np.seterr(all="raise")
     only = os.environ.get("FXTSMC_BENCH_ONLY")
     if only == "viewers":
         from bench_viewers import measure_viewers, print_viewers
 
-        viewer_env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        viewer_env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
-        viewers = measure_viewers(viewer_env)
-        print_viewers(viewers)
-        Path("bench_viewers.json").write_text(json.dumps(viewers, indent=2) + "\n")
-        sys.exit(0)
+        sys.exit(section_only(measure_viewers, print_viewers, "bench_viewers.json"))
     if only == "intra":
         from bench_intra_process import measure_intra_process, print_intra_process
 
-        intra_env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        intra_env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
-        intra = measure_intra_process(intra_env)
-        print_intra_process(intra)
-        Path("bench_intra_process.json").write_text(json.dumps(intra, indent=2) + "\n")
-        sys.exit(0)
+        sys.exit(section_only(measure_intra_process, print_intra_process, "bench_intra_process.json"))
     if only == "arithmetic":
         from bench_arithmetic import measure_arithmetic, print_arithmetic
 
