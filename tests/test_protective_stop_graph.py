@@ -162,7 +162,9 @@ def test_a_run_driven_to_diverge_warns_then_stops_with_error_and_never_reads_ok(
     (tests/test_protective_stop.py). Free-running at ×0.1 (a status spans 10 ms of sim time), with
     a watchdog of 1 s, so that a stall of this loaded machine does not disturb the run before."""
     node, executor = probe
-    plan = BringupPlan(scenario="paper68", mode=mode, duration_s=6.0, control_rate_hz=1000.0,
+    # a horizon far past the trip (about 1.5 s after the delay takes effect) and the 2 s after it: the
+    # probe's set lands a little after DELAY_FROM_S, later on a loaded machine; the test stops the run
+    plan = BringupPlan(scenario="paper68", mode=mode, duration_s=12.0, control_rate_hz=1000.0,
                        physics_rate_hz=10_000.0, bag_dir=None, switching="implicit", real_time_factor=0.1)
     statuses = Statuses(node, CONTROLLER)
     diagnostics, states = {}, {}
@@ -186,7 +188,9 @@ def test_a_run_driven_to_diverge_warns_then_stops_with_error_and_never_reads_ok(
         error = statuses.wait_for(executor, lambda s: s[0] == fx.STATUS_ERROR, "ERROR")
         trip = trip_from_values(error[2])
         after_ns = trip.t_ns + 2_000 * MS  # 2 s of sim time more, for the brake
-        assert spin_until(executor, lambda: max(diagnostics) >= after_ns and max(states) >= after_ns, DEADLINE_S * 2)
+        assert spin_until(executor, lambda: max(diagnostics) >= after_ns and max(states) >= after_ns, DEADLINE_S * 2), (
+            f"heard up to t = {max(diagnostics) / 1e9} s (diagnostics), {max(states) / 1e9} s (states), the trip at "
+            f"{trip.t_ns / 1e9} s; the graph's log ends: {log_path.read_text(errors='replace')[-3000:]}")
         assert process.poll() is None, f"the graph ended with {process.returncode}"
     finally:
         stop([process])

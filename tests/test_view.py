@@ -470,10 +470,16 @@ def test_in_a_browser_a_replay_plays_to_the_last_message(recorded_bag, tmp_path)
 # ------------------------------------------------------------------ the view never disturbs the run
 
 
-def _joint_states(bag: Path) -> list[bytes]:
+def _joint_states(bag: Path) -> dict[str, list[bytes]]:
+    """The bag's joint states and diagnostics, each topic's in the order recorded (two writers'
+    messages interleave in the order the recorder heard them, which timing decides)."""
     from fxtsmc_bag.storage import open_bag
 
-    return [m.data for m in open_bag(str(bag)).messages(["/joint_states", "/fxtsmc_controller/diagnostics"])]
+    topics = ["/joint_states", "/fxtsmc_controller/diagnostics"]
+    by_topic = {topic: [] for topic in topics}
+    for message in open_bag(str(bag)).messages(topics):
+        by_topic[message.topic].append(message.data)
+    return by_topic
 
 
 def test_a_view_stopped_for_5_s_changes_nothing_in_the_bag(recorded_bag, tmp_path):

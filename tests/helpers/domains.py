@@ -14,12 +14,14 @@ from __future__ import annotations
 import itertools
 import os
 import tempfile
+import time
 from pathlib import Path
 
-from fxtsmc_bringup.domains import LOCK_FOLDER as BRINGUP_LOCKS, lock_domain
+from fxtsmc_bringup.domains import LOCK_FOLDER as BRINGUP_LOCKS, MAX_PARTICIPANTS, lock_domain, participants_in_domain
 
 _held_domains: list[tuple[int, int]] = []  # (domain, locked fd), held until this process exits
 _domain_draws = itertools.count()
+REUSE_WAIT_S = 60.0  # wall: bounds the wait for a domain of this process to empty (a failure only)
 
 
 def configured_range() -> range:
@@ -58,25 +60,38 @@ def no_bringup_holds(domain: int) -> bool:
 
 
 def fresh_domain_id() -> int:
-    """A ROS_DOMAIN_ID that no other test process on this machine uses: each one is claimed by
-    an exclusive lock on a file in the temp folder, held until this process exits, so that two
-    test runs at once never hear each other (a domain shared by two runs mixes their graphs).
-    When this process holds every free one, it reuses its own oldest (whose test has ended)."""
+    """A ROS_DOMAIN_ID that no other test process on this machine uses and where no participant
+    is left: each one is claimed by an exclusive lock on a file in the temp folder, held until
+    this process exits, so that two test runs at once never hear each other (a domain shared by
+    two runs mixes their graphs). When this process holds every free one, it reuses its own
+    oldest in which no participant is left (a process of an earlier test still shutting down
+    would be heard by the next test's graph: its states mixed into a lockstep run), waiting up to
+    REUSE_WAIT_S for one."""
     domains = domains_of_this_process()
     start = int(os.environ.get("FXTSMC_TEST_DOMAIN_BASE", os.getpid())) + next(_domain_draws)
     locks = Path(os.environ.get("FXTSMC_TEST_DOMAIN_LOCKS", Path(tempfile.gettempdir()) / "fxtsmc-test-domains"))
     held = {domain for domain, _ in _held_domains}
     for k in range(len(domains)):
         domain = domains[(start + k) % len(domains)]
-        if domain in held or not no_bringup_holds(domain):
+        if domain in held or not no_bringup_holds(domain) or _participants_left(domain):
             continue
         fd = lock_domain(domain, locks)
         if fd is not None:
             _held_domains.append((domain, fd))
             return domain
-    mine = [entry for entry in _held_domains if entry[0] in domains and no_bringup_holds(entry[0])]
-    if not mine:
-        raise RuntimeError(f"every ROS domain in {domains} is held by other test runs")
-    _held_domains.remove(mine[0])
-    _held_domains.append(mine[0])
-    return mine[0][0]
+    deadline = time.monotonic() + REUSE_WAIT_S
+    while True:
+        mine = [entry for entry in _held_domains if entry[0] in domains and no_bringup_holds(entry[0])
+                and not _participants_left(entry[0])]
+        if mine:
+            _held_domains.remove(mine[0])
+            _held_domains.append(mine[0])
+            return mine[0][0]
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"every ROS domain in {domains} is held by other test runs, or still has "
+                               f"participants {REUSE_WAIT_S:g} s after its test")
+        time.sleep(0.1)
+
+
+def _participants_left(domain: int) -> bool:
+    return participants_in_domain(domain, MAX_PARTICIPANTS) > 0
