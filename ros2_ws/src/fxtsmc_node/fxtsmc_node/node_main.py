@@ -6,8 +6,9 @@ is ignored.
 
 The nodes spin LoopExecutor (fxtsmc_node.loop_executor: rclpy's executor contract with a
 lighter spin); nodes composed in one process take each other's messages in-process
-(fxtsmc_node.intra_process; FXTSMC_INTRA_PROCESS=off: over DDS, as between processes). FXTSMC_EXECUTOR=single spins rclpy's SingleThreadedExecutor instead. (rclpy's
-C++ EventsExecutor lost loop messages in our lockstep run and is not offered: docs/performance.md.)
+(fxtsmc_node.intra_process; FXTSMC_INTRA_PROCESS=off: over DDS, as between processes).
+FXTSMC_EXECUTOR=single spins rclpy's SingleThreadedExecutor instead. (rclpy's C++ EventsExecutor
+lost loop messages in our lockstep run and is not offered: docs/performance.md.)
 """
 
 from __future__ import annotations
