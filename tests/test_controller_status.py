@@ -22,7 +22,7 @@ from helpers.waiting import spin_until
 from fxtsmc_controller.controller_node import ControllerNode
 from fxtsmc_controller.parameters import GAIN_NAMES
 from fxtsmc_msgs_py import interface as fx
-from helpers.graph import DEADLINE_S, JOINTS, PAPER_YAML, TIMEOUT_S, call, set_parameter, start, stop
+from helpers.graph import DEADLINE_S, JOINTS, PAPER_YAML, call, set_parameter, start, stop
 
 CONTROLLER = ControllerNode.NODE_NAME
 DURATION_S = 2.5  # sim; more than the RMS window of 1 s, so later windows have left t = 0 behind

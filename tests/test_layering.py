@@ -17,7 +17,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 from architecture import (HOLDS, LAYERS, LAZY_IMPORTS, SRC, cycles, imports_of, lazy_imports, module_paths,
                           package_lines, packages, private_imports, project_graph, rclpy_outside_nodes, table,
                           upward_imports, without_line_counts)

@@ -26,8 +26,8 @@ from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
 from fxtsmc_controller.parameters import gains_from_parameters
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_bringup.plan import BringupPlan, node_commands, nodes_params_yaml, params_file_for
-from helpers.graph import DEADLINE_S, call, set_parameter, stop
+from fxtsmc_bringup.plan import BringupPlan, params_file_for
+from helpers.graph import DEADLINE_S, call, composed, set_parameter, stop
 
 DURATION_S = 5.0  # sim s: 20 s of wall time at the factor
 CHANGES_AT_S = (1.5, 2.5)  # sim s: k_s, then switching
@@ -39,20 +39,13 @@ def test_gain_and_switching_set_mid_run_take_effect_at_the_next_control_step(pro
     node, executor = probe
     plan = BringupPlan(scenario="paper68", mode="free", duration_s=DURATION_S, control_rate_hz=1000.0,
                        physics_rate_hz=10_000.0, bag_dir=None, real_time_factor=0.25)
-    nodes_file = tmp_path / "nodes.yaml"
-    nodes_file.write_text(nodes_params_yaml(plan))
-    (_, argv), = node_commands(plan, params_file_for(plan.scenario), nodes_file)
     diagnostics, statuses = [], []
     node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS,
                              lambda msg: diagnostics.append(fx.decode_blocks(msg)), fx.PACING_QOS)
     node.create_subscription(DiagnosticArray, fx.TOPIC_STATUS,
                              lambda msg: statuses.append(fx.status_values(msg, "fxtsmc_plant")), fx.STATUS_QOS)
     set_client = node.create_client(SetParameters, "/fxtsmc_controller/set_parameters")
-    log_path = tmp_path / "graph.log"
-    with open(log_path, "wb") as log:
-        import subprocess
-
-        process = subprocess.Popen(argv, env=ros_env, stdout=log, stderr=subprocess.STDOUT)
+    process, log_path = composed(plan, ros_env, tmp_path)
     try:
         assert spin_until(executor, lambda: node.count_publishers(fx.TOPIC_DIAGNOSTICS) >= 1, DEADLINE_S)
         assert call(executor, node.create_client(Trigger, "/fxtsmc_plant/start"), Trigger.Request()).success

@@ -35,9 +35,10 @@ from fxtsmc_controller.gains import Gains
 from fxtsmc_controller.law import control_torque
 from fxtsmc_controller.protective_stop import BRAKE_PERIODS, error_bound_rule, trip_from_values
 from fxtsmc_msgs_py import interface as fx
-from fxtsmc_bringup.plan import BringupPlan, node_commands, nodes_params_yaml, params_file_for
+from fxtsmc_bringup.plan import BringupPlan
 from fxtsmc_tools.arguments import EXIT_PROTECTIVE_STOP as PROTECTIVE_STOP_EXIT
-from helpers.graph import DEADLINE_S, JOINTS, PAPER_YAML, REFERENCE, call, log_lines, set_parameter, start, stop
+from helpers.graph import (DEADLINE_S, JOINTS, PAPER_YAML, REFERENCE, call, composed, log_lines, set_parameter,
+                           start, stop)
 from helpers.cli import FXTSMC
 
 CONTROLLER, PLANT = "fxtsmc_controller", "fxtsmc_plant"
@@ -139,16 +140,6 @@ def test_k_and_the_torque_rate_trip_it_too_and_bounds_set_live_are_checked(contr
         assert not result.successful and result.reason.startswith(f"{name}: ") and reason in result.reason, result.reason
     assert set_parameter(executor, client, "stop_error_rad", [0.5]).successful
     _, _, values = statuses.wait_for(executor, lambda s: s[2]["stop_error_rad"] == "0.5,0.5,0.5", "the new bound")
-
-
-def composed(plan: BringupPlan, ros_env, tmp_path):
-    """The composed graph of a bring-up plan (its params files), started; (process, log path)."""
-    nodes_file = tmp_path / "nodes.yaml"
-    nodes_file.write_text(nodes_params_yaml(plan))
-    (_, argv), = node_commands(plan, params_file_for(plan.scenario), nodes_file)
-    log_path = tmp_path / "graph.log"
-    with open(log_path, "wb") as log:
-        return subprocess.Popen(argv, env=ros_env, stdout=log, stderr=subprocess.STDOUT), log_path
 
 
 DELAY_FROM_S = 1.6  # sim: paper68 has converged (|e| < 0.005 rad from 0.3 s on with the implicit variant)

@@ -11,14 +11,12 @@ recursion.
 import json
 import math
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 from helpers.numbers import refusal
 
 from fxtsmc_controller.parameters import velocity_from_parameters
-from fxtsmc_controller.sampled_law import SWITCHING_VARIANTS
 from fxtsmc_controller.velocity_estimate import FilteredDifference, velocity_choice, velocity_filter_problem
 from fxtsmc_robots.arm3 import ARM3, Arm3Model
 from fxtsmc_robots.robots import ROBOTS

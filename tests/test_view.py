@@ -260,19 +260,14 @@ def free_graph(probe, ros_env, tmp_path):
     """The composed graph, free-running at ×0.25 for 120 s of sim time, started: (its log, its process)."""
     from std_srvs.srv import Trigger
 
-    from fxtsmc_bringup.plan import BringupPlan, node_commands, nodes_params_yaml, params_file_for
+    from fxtsmc_bringup.plan import BringupPlan
     from fxtsmc_msgs_py import interface as fx
-    from helpers.graph import call
+    from helpers.graph import call, composed
 
     node, executor = probe
     plan = BringupPlan(scenario="paper68", mode="free", duration_s=120.0, control_rate_hz=1000.0,
                        physics_rate_hz=10_000.0, bag_dir=None, real_time_factor=0.25)
-    nodes_file = tmp_path / "nodes.yaml"
-    nodes_file.write_text(nodes_params_yaml(plan))
-    (_, argv), = node_commands(plan, params_file_for(plan.scenario), nodes_file)
-    log_path = tmp_path / "graph.log"
-    with open(log_path, "wb") as log:
-        process = subprocess.Popen(argv, env=ros_env, stdout=log, stderr=subprocess.STDOUT)
+    process, log_path = composed(plan, ros_env, tmp_path)
     try:
         assert spin_until(executor, lambda: node.count_publishers(fx.TOPIC_DIAGNOSTICS) >= 1, DEADLINE_S)
         assert call(executor, node.create_client(Trigger, "/fxtsmc_plant/start"), Trigger.Request()).success

@@ -3,6 +3,7 @@ says how readiness and absence are read): starting and stopping them, the warm-u
 run from t = 0 and its arrays, parameters through the standard services, and a driver that
 plays the plant and the trajectory for one controller process."""
 
+import subprocess
 import time
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from std_msgs.msg import Float64MultiArray, UInt32
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from fxtsmc_bringup.plan import node_commands, nodes_params_yaml, params_file_for
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_sim.scenarios import get_scenario
 from helpers.processes import start_node as start, stop_nodes as stop
@@ -91,6 +93,17 @@ def past_the_warning_throttle(executor) -> None:
     which is after the node logged it): the next refusal is logged again. A longer wait on a
     loaded machine changes nothing."""
     spin_until(executor, lambda: False, WARN_PERIOD_S)
+
+
+def composed(plan, ros_env, log_dir: Path) -> tuple[subprocess.Popen, Path]:
+    """The composed graph of a bring-up plan (fxtsmc_bringup.plan: its params files in log_dir),
+    started as bring-up starts it: (process, its log's path)."""
+    nodes_file = log_dir / "nodes.yaml"
+    nodes_file.write_text(nodes_params_yaml(plan))
+    (_, argv), = node_commands(plan, params_file_for(plan.scenario), nodes_file)
+    log_path = log_dir / "graph.log"
+    with open(log_path, "wb") as log:
+        return subprocess.Popen(argv, env=ros_env, stdout=log, stderr=subprocess.STDOUT), log_path
 
 
 def lockstep_run(probe, ros_env, log_dir, *, physics_rate_hz: float, window_s: float, clock_rate_hz: float,
