@@ -712,7 +712,7 @@ def main() -> int:
         _save(result)
         from bench_intra_process import measure_intra_process
 
-        result["intra_process"] = measure_intra_process(env)
+        result["intra_process"] = measure_intra_process(env, _tick_floor)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     graph, big, small = recorder["graph"], recorder["ten_minutes"], recorder["small_bag"]
@@ -784,7 +784,8 @@ if __name__ == "__main__":
     if only == "intra":
         from bench_intra_process import measure_intra_process, print_intra_process
 
-        sys.exit(section_only(measure_intra_process, print_intra_process, "bench_intra_process.json"))
+        sys.exit(section_only(lambda env: measure_intra_process(env, _tick_floor), print_intra_process,
+                              "bench_intra_process.json"))
     if only == "arithmetic":
         from bench_arithmetic import measure_arithmetic, print_arithmetic
 

@@ -3,9 +3,10 @@ lockstep graph of paper68 (the three nodes composed, `fxtsmc bringup`'s default)
 FXTSMC_INTRA_PROCESS on and off, against the in-process loop of the same rates measured in the
 same rounds: control 1 kHz with physics 1 kHz unrecorded and recorded, and physics 10 kHz
 unrecorded (INTRA_S of sim time each); then free-running at real time, 1 kHz / 10 kHz, FREE_S
-recorded, the paper's law as printed (explicit): late commands, command latency p50/p99,
-watchdog trips, and the position RMSE against the lockstep run's. INTRA_ROUNDS interleaved
-rounds (on/off order swapped each round), medians. Run:
+recorded, the paper's law as printed (explicit): late ticks, late commands, command latency
+p50/p99, watchdog trips, and the position RMSE against the lockstep run's, beside the machine's
+own 1 kHz floor (`tick_floor`: an empty Python loop sleeping to 1 kHz deadlines) measured in the
+same rounds. INTRA_ROUNDS interleaved rounds (on/off order swapped each round), medians. Run:
 `FXTSMC_BENCH_ONLY=intra python benchmarks/bench.py` (also part of `make bench`).
 """
 
@@ -59,14 +60,16 @@ def _graph(switch: str, env: dict, workdir: Path, *, physics_rate_hz: float, rec
               "rmse_position_rad": facts.get("rmse_position_rad")}
     if mode == "free":
         result.update(late_commands=facts["late_commands"], watchdog_trips=facts["watchdog_trips"],
+                      late_ticks=facts["late_ticks"], max_tick_lateness_ms=facts["max_tick_lateness_s"] * 1e3,
                       latency_p50_ms=facts["command_latency_s"]["p50"] * 1e3,
                       latency_p99_ms=facts["command_latency_s"]["p99"] * 1e3)
     return result
 
 
-def measure_intra_process(env: dict) -> dict:
+def measure_intra_process(env: dict, tick_floor) -> dict:
+    """The section's rounds; `tick_floor()` measures the machine's 1 kHz floor (bench.py's)."""
     workdir = Path(tempfile.mkdtemp(prefix="fxtsmc-bench-intra-"))
-    rows = {"in-process": {name: [] for name in LOCKSTEP_RUNS}, **{
+    rows = {"in-process": {name: [] for name in LOCKSTEP_RUNS}, "floor": {"free": []}, **{
         switch: {**{name: [] for name in LOCKSTEP_RUNS}, "free": []} for switch in SWITCHES}}
     domain = int(env["ROS_DOMAIN_ID"])
     try:
@@ -78,6 +81,7 @@ def measure_intra_process(env: dict) -> dict:
                     domain = domain % 100 + 1  # a domain per run, in turn: a graph shutting down is never heard
                     rows[switch][name].append(_graph(switch, dict(env, ROS_DOMAIN_ID=str(domain)), workdir,
                                                      physics_rate_hz=physics_rate_hz, recorded=recorded))
+            rows["floor"]["free"].append(tick_floor())
             for switch in switches:
                 domain = domain % 100 + 1
                 rows[switch]["free"].append(_graph(switch, dict(env, ROS_DOMAIN_ID=str(domain)), workdir,
@@ -120,7 +124,11 @@ def print_intra_process(section: dict) -> None:
     print(f"  physics 10 kHz: graph step {step_10k['on']:.0f} µs (intra on), {step_10k['off']:.0f} µs (off); "
           f"target <= in-process step + 100 µs = {limit:.0f} µs")
     lockstep = m["on"]["1k/10k"].get("rmse_position_rad")
-    print(f"  free-running at real time, 1 kHz / 10 kHz, {FREE_S:g} s recorded, explicit:")
+    floor = m["floor"]["free"]
+    print(f"  free-running at real time, 1 kHz / 10 kHz, {FREE_S:g} s recorded, explicit; the machine's floor (an "
+          f"empty Python loop sleeping to 1 kHz deadlines): late p50 {floor['lateness_p50_s'] * 1e6:.0f} µs, p99 "
+          f"{floor['lateness_p99_s'] * 1e6:.0f} µs, max {floor['max_lateness_s'] * 1e3:.1f} ms, ticks more than 1 ms "
+          f"late {floor['late_ticks']:.3%}")
     for switch in SWITCHES:
         run = m[switch]["free"]
         if "late_commands" not in run:
@@ -128,6 +136,7 @@ def print_intra_process(section: dict) -> None:
             continue
         ratio = "" if lockstep is None or run.get("rmse_position_rad") is None else "RMSE / lockstep " + ", ".join(
             f"{a / b:.2f}" for a, b in zip(run["rmse_position_rad"], lockstep))
-        print(f"    intra {switch}: late commands {run['late_commands']:.2%}, latency p50 {run['latency_p50_ms']:.3f} ms "
+        print(f"    intra {switch}: late ticks {run['late_ticks']:.2%} (latest {run['max_tick_lateness_ms']:.1f} ms), "
+              f"late commands {run['late_commands']:.2%}, latency p50 {run['latency_p50_ms']:.3f} ms "
               f"p99 {run['latency_p99_ms']:.3f} ms, watchdog trips {run['watchdog_trips']:g}; {ratio}"
               f"{'; failed: ' + str(run['failed']) if run['failed'] else ''}")

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import ipaddress
 import os
+import re
 import socket
 import struct
 import subprocess
 import sys
 import time
 from pathlib import Path
+from xml.etree import ElementTree
 
 import pytest
 
@@ -139,3 +141,23 @@ def test_the_environment_the_profile_leaves(before, after):
     environ = dict(before)
     configure_environment(environ)
     assert environ == {k: str(PROFILE) if v == "PROFILE" else v for k, v in after.items()}
+
+
+def test_the_composed_process_profile_is_the_loopback_one_ignoring_local_endpoints():
+    from fxtsmc_node.dds_transport import IGNORE_LOCAL_PROPERTY, PROFILE, configure_environment
+
+    environ = {}
+    assert configure_environment(environ, ignore_local_endpoints=True)
+    composed = Path(environ["FASTRTPS_DEFAULT_PROFILES_FILE"])
+    assert composed != PROFILE and composed.is_file()
+    text = composed.read_text()
+    assert f"<name>{IGNORE_LOCAL_PROPERTY}</name><value>true</value>" in text
+    assert ElementTree.fromstring(text) is not None  # still well-formed XML
+    # the rest of the loopback profile, unchanged
+    assert re.sub(r"\s*<propertiesPolicy>.*?</propertiesPolicy>", "", text) == PROFILE.read_text()
+    again = {}
+    configure_environment(again, ignore_local_endpoints=True)
+    assert again == environ  # the same file, named after its content
+    mine = {"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"}
+    assert not configure_environment(mine, ignore_local_endpoints=True)  # a profile of the user's own: left alone
+    assert mine == {"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"}

@@ -4,8 +4,12 @@ real rclpy and real DDS.
 Two nodes spun by one LoopExecutor: a message the first publishes from a callback reaches the
 second's subscription in the same wake (before spin_once returns), exactly once (its DDS copy
 is dropped), while a reader of another participant gets every message over DDS, in order. With
-the switch off the same message needs a later wake. Through the graph: a composed bring-up
-records the same bytes on every loop topic with it on and off, and a bad switch is one line.
+the switch off the same message needs a later wake. In a process of its own whose participant
+ignores its local endpoints (the composed graph's), no DDS copy comes at all: every form of
+subscription (bytes, message, message info) and a late transient-local reader get each message
+once, the matched counts include the local endpoints, and `ros2 topic info` still sees the
+subscriptions. Through the graph: a composed bring-up records the same bytes on every loop topic
+with it on and off, and a bad switch is one line.
 """
 
 from __future__ import annotations
@@ -101,6 +105,91 @@ def test_with_it_off_a_message_waits_for_a_later_wake(two_participants):
     assert not any(in_the_same_wake)
     assert received[-1] == COUNT - 1 and outside_received == [float(k) for k in range(COUNT)]
     assert executor.intra_process is None
+
+
+# The composed side of the next test, in a process of its own (the profile is read once per process).
+COMPOSED_EXCHANGE = f"""
+import json, sys
+import rclpy
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Float64MultiArray, UInt32
+from fxtsmc_msgs_py import interface as fx
+from fxtsmc_node.dds_transport import init_rclpy
+from fxtsmc_node.loop_executor import LoopExecutor
+import time
+def spin_until(executor, condition, timeout_s):
+    deadline = time.monotonic() + timeout_s
+    while not condition() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    return condition()
+TOPIC, COUNT = {TOPIC!r}, {COUNT}
+ignoring = init_rclpy(ignore_local_endpoints=True, args=[])
+executor = LoopExecutor(intra_process=True, dds_ignores_local=ignoring)
+sender, receiver = rclpy.create_node("sender"), rclpy.create_node("receiver")
+for node in (sender, receiver):
+    executor.add_node(node)
+with executor.creating_nodes():  # as node_main creates the nodes: the plant publishes its first epoch
+    epoch_publisher = sender.create_publisher(UInt32, TOPIC + "_epoch", fx.EPOCH_QOS)
+    epoch_publisher.publish(UInt32(data=7))  # before its reader exists: DDS would keep it for a late reader
+got = {{"raw": [], "object": [], "info": [], "epoch": [], "epoch_volatile": []}}
+raw_subscription = receiver.create_subscription(Float64MultiArray, TOPIC, lambda raw: got["raw"].append(
+    deserialize_message(raw, Float64MultiArray).data[0]), fx.LOOP_QOS, raw=True)
+receiver.create_subscription(Float64MultiArray, TOPIC, lambda msg: got["object"].append(msg.data[0]), fx.PUBLISHER_QOS)
+receiver.create_subscription(Float64MultiArray, TOPIC, lambda msg, info: got["info"].append(
+    [msg.data[0], info["publication_sequence_number"] > 0]), fx.PUBLISHER_QOS)
+receiver.create_subscription(UInt32, TOPIC + "_epoch", lambda msg: got["epoch"].append(msg.data), fx.EPOCH_QOS)
+receiver.create_subscription(UInt32, TOPIC + "_epoch", lambda msg: got["epoch_volatile"].append(msg.data), 1)
+publisher = sender.create_publisher(Float64MultiArray, TOPIC, fx.PUBLISHER_QOS)
+assert spin_until(executor, lambda: publisher.get_subscription_count() == 4, 60.0)  # 3 here, 1 outside
+value = [0.0]
+guard = sender.create_guard_condition(lambda: publisher.publish(serialize_message(Float64MultiArray(data=value))))
+in_the_same_wake = []
+for k in range(COUNT):
+    value[0] = float(k)
+    guard.trigger()
+    executor.spin_once(timeout_sec=60.0)
+    in_the_same_wake.append(bool(got["raw"]) and got["raw"][-1] == k)
+spin_until(executor, lambda: False, 0.5)  # a DDS copy, if one came
+intra = executor.intra_process
+print(json.dumps({{"ignoring": ignoring, "got": got, "in_the_same_wake": in_the_same_wake,
+                  "delivered": intra.delivered, "copies_dropped": intra.copies_dropped,
+                  "publishers_seen": raw_subscription.get_publisher_count()}}))
+sys.stdout.flush()
+input()  # until the outside reader has everything
+"""
+
+
+def test_a_participant_ignoring_its_local_endpoints_gets_no_copy_and_every_form_once(ros_env):
+    rclpy.init(domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    watcher = rclpy.create_node("watcher")
+    executor = SingleThreadedExecutor()
+    executor.add_node(watcher)
+    outside = []
+    watcher.create_subscription(Float64MultiArray, TOPIC, lambda msg: outside.append(msg.data[0]), fx.PUBLISHER_QOS)
+    composed = subprocess.Popen([sys.executable, "-c", COMPOSED_EXCHANGE], env=ros_env, stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert spin_until(executor, lambda: len(outside) >= COUNT or composed.poll() is not None, DEADLINE_S)
+        subscriptions_seen = watcher.count_subscribers(TOPIC)  # what `ros2 topic info` counts
+        report = json.loads(composed.stdout.readline() or "null")
+        assert report is not None, composed.communicate(timeout=30)[1][-3000:]
+        composed.communicate("\n", timeout=60)
+    finally:
+        composed.kill()
+        executor.shutdown()
+        watcher.destroy_node()
+        rclpy.try_shutdown()
+    assert report["ignoring"]
+    assert all(report["in_the_same_wake"])
+    sent = [float(k) for k in range(COUNT)]
+    assert report["got"]["raw"] == sent and report["got"]["object"] == sent  # each once, bytes and message
+    assert report["got"]["info"] == [[v, True] for v in sent]
+    assert report["got"]["epoch"] == [7]  # the late transient-local reader's history, once
+    assert report["got"]["epoch_volatile"] == []  # a volatile reader is owed none
+    assert report["copies_dropped"] == 0 and report["delivered"] == 3 * COUNT + 1
+    assert report["publishers_seen"] == 1  # the local publisher, which DDS no longer counts
+    assert outside == sent
+    assert subscriptions_seen == 4  # the three composed subscriptions and the watcher's
 
 
 def _bag_messages(bag) -> dict[str, list[bytes]]:

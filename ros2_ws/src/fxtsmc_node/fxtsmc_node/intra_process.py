@@ -4,29 +4,39 @@ nodes of the process on that topic directly, in the same wake of their executor,
 subscriber elsewhere (a recorder, a monitor, `ros2 topic echo`, a viewer) still gets it over DDS,
 unchanged and in order (the publisher still writes every message to DDS).
 
-What is delivered: a publication on a topic (name and type) that a subscription of this
-process reads, in the form the subscription takes (serialized bytes for a `raw=True` one, the
-message object otherwise); a publisher and a subscription that disagree on the form, or a
-subscription whose callback takes the message info, keep DDS. The callbacks run in the order
-the messages were published, across topics (the plant's new epoch before the state that
-follows it). Each subscription holds its messages not yet run with its own QoS history
-(keep-last depth n: the newest n; keep-all: all), so the loop readers' depth 1 keeps its meaning.
+What is delivered: a publication on a topic (name and type) to each subscription of this
+process on it whose QoS DDS would match (reliability, durability), in the form the
+subscription takes (serialized bytes for a `raw=True` one, the message object otherwise). The
+callbacks run in the order the messages were published, across topics (the plant's new epoch
+before the state that follows it). Each subscription holds its messages not yet run with its own
+QoS history (keep-last depth n: the newest n; keep-all: all), so the loop readers' depth 1 keeps
+its meaning. A transient-local publisher's newest messages (its depth) reach a transient-local
+subscription connected after they were published, as DDS gives them to a late reader; those a
+node publishes while it is created (before the executor has it: the plant's first epoch) are
+kept through `kept_before_connect`.
 
-The DDS copy: the subscriptions stay DDS readers (`ros2 node info` and `ros2 topic info` see
-them as before), so each message delivered here comes again over DDS. rclcpp drops it with the
-reader's `ignore_local_publications`; rclpy cannot set that option, so each subscription keeps,
-per local publisher, the messages delivered to it whose DDS copy has not come yet (the newest
-COPIES_KEPT), and a message taken from DDS that equals one of them is that copy: dropped, with
-the older ones of that publisher (a keep-last reader may have dropped their copies). A message
-from another process that is byte for byte one still in flight here is dropped the same way;
-the loop's messages carry their stamps, so that message would be a repetition of one delivered.
+The DDS copy, two ways:
+- `dds_ignores_local` (the composed process's, under fxtsmc's own Fast DDS profile:
+  fxtsmc_node.dds_transport): the participant is told not to match its own endpoints
+  (`fastdds.ignore_local_endpoints`, what rclcpp's `ignore_local_publications` asks of a
+  reader), so no copy comes; every local pair is delivered here, and a publisher's matched
+  subscription count (and a subscription's publisher count) adds the local ones DDS no longer
+  counts. The subscriptions stay DDS readers, so `ros2 node info` and `ros2 topic info` see
+  them as before.
+- otherwise (another RMW, a Fast DDS profile of the user's own): the copy comes, and each
+  subscription keeps, per local publisher, the messages delivered to it whose DDS copy has not
+  come yet (the newest COPIES_KEPT); a message taken from DDS that equals one of them is that
+  copy: dropped, with the older ones of that publisher (a keep-last reader may have dropped
+  their copies). Here a subscription that takes the other form or the message info keeps DDS.
 
-No rclpy import: the executor passes its nodes' publishers and subscriptions.
+No rclpy import: the executor passes its nodes' publishers and subscriptions, and `forms`
+(loop_executor.RclpyForms) says what rclpy knows of them.
 """
 
 from __future__ import annotations
 
 import collections
+import itertools
 import os
 import time
 
@@ -47,8 +57,8 @@ def enabled() -> bool:
 class _Target:
     """A subscription of this process that messages are delivered to."""
 
-    def __init__(self, subscription, depth: int | None) -> None:
-        self.subscription, self.depth = subscription, depth
+    def __init__(self, subscription, depth: int | None, with_info: bool) -> None:
+        self.subscription, self.depth, self.with_info = subscription, depth, with_info
         self.held = collections.deque()  # its entries of the queue not run yet, oldest first
         self.copies: dict[int, collections.deque] = {}  # publisher id -> messages whose DDS copy is awaited
 
@@ -72,41 +82,100 @@ class _Target:
 class IntraProcess:
     """The local deliveries of one executor's nodes (see module)."""
 
-    def __init__(self) -> None:
+    def __init__(self, forms, *, dds_ignores_local: bool = False) -> None:
+        self.forms, self.dds_ignores_local = forms, dds_ignores_local
         self._targets: dict[int, _Target] = {}  # id(subscription) -> its target
         self._queue: collections.deque[list] = collections.deque()  # [target, message, live], publication order
+        self._kept: dict[int, collections.deque] = {}  # id(transient-local publisher) -> its newest messages
+        self._pairs: set[tuple[int, int]] = set()  # (id(publisher), id(subscription)) connected so far
+        self._sequence = itertools.count(1)
         self.delivered = self.copies_dropped = 0
 
-    def connect(self, publishers, subscriptions, *, takes_message_info, is_keep_all) -> None:
+    def connect(self, publishers, subscriptions) -> None:
         """Route `publishers` to the `subscriptions` on their topics (called again when the
         entities change: a publisher is wrapped once, its targets renewed)."""
+        forms = self.forms
         by_id, by_topic = {}, {}
         for subscription in subscriptions:
-            if takes_message_info(subscription):
-                continue
-            depth = None if is_keep_all(subscription) else max(1, subscription.qos_profile.depth)
-            target = self._targets.get(id(subscription)) or _Target(subscription, depth)
+            with_info = forms.takes_message_info(subscription)
+            if with_info and not self.dds_ignores_local:
+                continue  # DDS brings it, with its info
+            depth = None if forms.is_keep_all(subscription) else max(1, subscription.qos_profile.depth)
+            target = self._targets.get(id(subscription)) or _Target(subscription, depth, with_info)
             by_id[id(subscription)] = target
             by_topic.setdefault((subscription.topic_name, subscription.msg_type), []).append(target)
         self._targets = by_id
+        publishers_by_topic = collections.Counter()
+        pairs = set()
         for publisher in publishers:
-            local = by_topic.get((publisher.topic_name, publisher.msg_type), [])
+            topic = (publisher.topic_name, publisher.msg_type)
+            publishers_by_topic[topic] += 1
+            local = [target for target in by_topic.get(topic, [])
+                     if forms.matches(publisher.qos_profile, target.subscription.qos_profile)]
             if not hasattr(publisher, "_fxtsmc_dds_publish"):
                 publisher._fxtsmc_dds_publish = publisher.publish
                 publisher.publish = _LocalPublish(self, publisher)
+                if forms.is_transient_local(publisher.qos_profile):
+                    self._kept_history(publisher)
             publisher.publish.targets = local
+            for target in local:
+                pair = (id(publisher), id(target.subscription))
+                pairs.add(pair)
+                if (pair not in self._pairs and self.dds_ignores_local and id(publisher) in self._kept
+                        and forms.is_transient_local(target.subscription.qos_profile)):
+                    for message in self._kept[id(publisher)]:  # a late reader's history (transient local)
+                        self._hold(target, self._form(message, target))
+            if self.dds_ignores_local:
+                _count_local(publisher, "get_subscription_count", len(local))
+        self._pairs = pairs
+        if self.dds_ignores_local:
+            for topic, targets in by_topic.items():
+                for target in targets:
+                    _count_local(target.subscription, "get_publisher_count", publishers_by_topic[topic])
+
+    def kept_before_connect(self, publisher, message) -> None:
+        """A message published before `publisher` was connected: kept if it is transient local."""
+        if self.forms.is_transient_local(publisher.qos_profile):
+            self._kept_history(publisher).append(message)
+
+    def _kept_history(self, publisher) -> collections.deque:
+        if id(publisher) not in self._kept:
+            self._kept[id(publisher)] = collections.deque(maxlen=max(1, publisher.qos_profile.depth))
+        return self._kept[id(publisher)]
 
     def publish(self, publisher, message, targets) -> None:
+        forms = {}
         for target in targets:
-            if isinstance(message, bytes) != bool(target.subscription.raw):
-                continue  # the subscription takes the other form: DDS brings it
-            target.awaits(id(publisher)).append(message)
-            if target.depth is not None and len(target.held) == target.depth:
-                target.held.popleft()[2] = False  # keep-last: the oldest not run yet gives way
-            entry = [target, message, True]
-            target.held.append(entry)
-            self._queue.append(entry)
+            if not self.dds_ignores_local:
+                if isinstance(message, bytes) != bool(target.subscription.raw):
+                    continue  # the subscription takes the other form: DDS brings it
+                target.awaits(id(publisher)).append(message)
+                self._hold(target, message)
+                continue
+            raw = bool(target.subscription.raw)
+            if raw not in forms:
+                forms[raw] = self._form(message, target)
+            self._hold(target, forms[raw])
+        kept = self._kept.get(id(publisher))
+        if kept is not None:
+            kept.append(message)
         publisher._fxtsmc_dds_publish(message)
+
+    def _form(self, message, target):
+        """`message` in the form `target`'s subscription takes."""
+        raw = bool(target.subscription.raw)
+        if isinstance(message, bytes) == raw:
+            return message
+        if raw:
+            return self.forms.to_bytes(message)
+        return self.forms.from_bytes(message, target.subscription.msg_type)
+
+    def _hold(self, target: _Target, message) -> None:
+        if target.depth is not None and len(target.held) == target.depth:
+            target.held.popleft()[2] = False  # keep-last: the oldest not run yet gives way
+        entry = [target, message, True]
+        target.held.append(entry)
+        self._queue.append(entry)
 
     @property
     def pending(self) -> bool:
@@ -122,8 +191,9 @@ class IntraProcess:
 
     def run(self, call) -> None:
         """Deliver what is held, in publication order, until nothing is or BUDGET_S has passed
-        (messages published meanwhile included); `call(subscription, message)` runs a callback
-        (the executor's). A subscription destroyed meanwhile gets nothing."""
+        (messages published meanwhile included); `call(subscription, message, info)` runs a
+        callback (the executor's; `info` is None unless it takes the message info). A
+        subscription destroyed meanwhile gets nothing."""
         deadline = time.monotonic() + BUDGET_S
         while self._queue:
             target, message, live = entry = self._queue.popleft()
@@ -134,9 +204,22 @@ class IntraProcess:
             if self._targets.get(id(target.subscription)) is not target:
                 continue
             self.delivered += 1
-            call(target.subscription, message)
+            call(target.subscription, message, self._info() if target.with_info else None)
             if time.monotonic() > deadline:
                 return
+
+    def _info(self) -> dict:
+        """rclpy's message info for a message handed over here: now, and a sequence of our own."""
+        now, sequence = time.time_ns(), next(self._sequence)
+        return {"source_timestamp": now, "received_timestamp": now,
+                "publication_sequence_number": sequence, "reception_sequence_number": sequence}
+
+
+def _count_local(entity, method: str, local: int) -> None:
+    """`entity.method()` (a matched count) plus the `local` ones DDS does not count."""
+    original = entity.__dict__.get("_fxtsmc_" + method) or getattr(entity, method)
+    setattr(entity, "_fxtsmc_" + method, original)
+    setattr(entity, method, lambda: original() + local)
 
 
 class _LocalPublish:
@@ -146,7 +229,7 @@ class _LocalPublish:
         self.intra, self.publisher, self.targets = intra, publisher, []
 
     def __call__(self, message) -> None:
-        if self.targets:
+        if self.targets or self.intra.dds_ignores_local:
             self.intra.publish(self.publisher, message, self.targets)
         else:
             self.publisher._fxtsmc_dds_publish(message)

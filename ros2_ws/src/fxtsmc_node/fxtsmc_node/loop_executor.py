@@ -19,8 +19,9 @@ a blocking wait always includes them.
 
 With `intra_process` (fxtsmc_node.intra_process; the composed graph's), a message one of its nodes
 publishes reaches the subscriptions of its other nodes in the same wake, after the callback that
-published it, and the DDS copy those subscriptions take later is dropped; while local
-deliveries are pending the next wait only polls.
+published it; its DDS copy never comes (`dds_ignores_local`: the participant matches no local
+endpoints) or is dropped when those subscriptions take it. While local deliveries are pending
+the next wait only polls.
 
 Single-threaded: callback groups are not consulted (every callback runs alone anyway), and a
 callback that is a coroutine function is refused with TypeError (none of the suite's is).
@@ -32,13 +33,16 @@ only in `rclpy_internals`, which pins the rclpy version they were written agains
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import threading
 import time
 
+from rclpy import publisher as rclpy_publisher
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor, ExternalShutdownException
-from rclpy.qos import HistoryPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.task import Task
 
 from fxtsmc_node import rclpy_internals as internals
@@ -73,6 +77,48 @@ class _Entities:
         self.n_events = sum(w.get_num_entities().num_events for w in self.waitables)
 
 
+class RclpyForms:
+    """What fxtsmc_node.intra_process asks of rclpy's publishers and subscriptions."""
+
+    takes_message_info = staticmethod(internals.takes_message_info)
+    to_bytes = staticmethod(serialize_message)
+    from_bytes = staticmethod(deserialize_message)
+
+    @staticmethod
+    def is_keep_all(subscription) -> bool:
+        return subscription.qos_profile.history == HistoryPolicy.KEEP_ALL
+
+    @staticmethod
+    def is_transient_local(qos) -> bool:
+        return qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+
+    @staticmethod
+    @contextlib.contextmanager
+    def publications_seen(seen):
+        """Within the block, every rclpy publication is also handed to `seen(publisher, message)`
+        (nodes being created, not yet in an executor)."""
+        original = rclpy_publisher.Publisher.publish
+
+        def publish(publisher, message):
+            seen(publisher, message)
+            original(publisher, message)
+
+        rclpy_publisher.Publisher.publish = publish
+        try:
+            yield
+        finally:
+            rclpy_publisher.Publisher.publish = original
+
+    @staticmethod
+    def matches(publisher_qos, subscription_qos) -> bool:
+        """Whether DDS would match the two (request-offered: a reliable or transient-local
+        reader needs a writer that offers as much)."""
+        return not ((subscription_qos.reliability == ReliabilityPolicy.RELIABLE
+                     and publisher_qos.reliability == ReliabilityPolicy.BEST_EFFORT)
+                    or (subscription_qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                        and publisher_qos.durability == DurabilityPolicy.VOLATILE))
+
+
 def watcher_executor(**kwargs) -> "LoopExecutor":
     """The executor of a process that only watches the graph (recorder, bring-up monitor)."""
     return LoopExecutor(drain=True, batch_period_s=WATCHER_BATCH_PERIOD_S, **kwargs)
@@ -82,9 +128,9 @@ class LoopExecutor(Executor):
     """A single-threaded rclpy executor that spins with little Python per wake (see module)."""
 
     def __init__(self, *, context=None, drain: bool = False, batch_period_s: float = 0.0,
-                 intra_process: bool = False) -> None:
+                 intra_process: bool = False, dds_ignores_local: bool = False) -> None:
         super().__init__(context=context)
-        self.intra_process = IntraProcess() if intra_process else None
+        self.intra_process = IntraProcess(RclpyForms, dds_ignores_local=dds_ignores_local) if intra_process else None
         self._shut_down = False
         self._loop_tasks: list[Task] = []
         self._loop_tasks_lock = threading.Lock()
@@ -93,6 +139,14 @@ class LoopExecutor(Executor):
         self._woke_at = -float("inf")
         self._entities: _Entities | None = None
         self._events_at = -float("inf")  # when a wait last included the QoS events
+
+    def creating_nodes(self):
+        """A context in which to create the nodes this executor will spin: what they publish
+        meanwhile that a late local reader is owed (transient local) is kept for its delivery
+        (with `dds_ignores_local`, DDS no longer gives it to them)."""
+        if self.intra_process is None or not self.intra_process.dds_ignores_local:
+            return contextlib.nullcontext()
+        return RclpyForms.publications_seen(self.intra_process.kept_before_connect)
 
     def wake(self) -> None:
         """An entity was added or destroyed (or the executor is asked to look again)."""
@@ -167,9 +221,7 @@ class LoopExecutor(Executor):
             self._entities = _Entities(nodes, internals.executor_guard_conditions(self))
             if self.intra_process is not None:
                 self.intra_process.connect(
-                    [publisher for node in nodes for publisher in node.publishers], self._entities.subscriptions,
-                    takes_message_info=internals.takes_message_info,
-                    is_keep_all=lambda sub: sub.qos_profile.history == HistoryPolicy.KEEP_ALL)
+                    [publisher for node in nodes for publisher in node.publishers], self._entities.subscriptions)
         entities = self._entities
         wait_set = internals.wait_set(
             entities.subscriptions, entities.guards + entities.executor_guards, entities.timers,
@@ -216,10 +268,11 @@ class LoopExecutor(Executor):
                 return
 
     @staticmethod
-    def _run_local(sub, message) -> None:
-        """A message delivered in this process (intra_process), to its subscription's callback."""
+    def _run_local(sub, message, info) -> None:
+        """A message delivered in this process (intra_process), to its subscription's callback
+        (with `info` when it takes the message info)."""
         try:
-            _no_coroutine(sub.callback(message))
+            _no_coroutine(sub.callback(message) if info is None else sub.callback(message, info))
         except InvalidHandle:  # destroyed meanwhile
             pass
 

@@ -13,6 +13,7 @@ lost loop messages in our lockstep run and is not offered: docs/performance.md.)
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -37,14 +38,22 @@ EXIT_BAD_PARAMETER = 2  # a parameter refused at start-up (as a command-line usa
 FLUSH_TIMEOUT_S = 2.0  # wall; at stop, the longest wait for subscribers to acknowledge (a dead one)
 
 
-def make_executor(intra_process: bool = False):
-    """The executor the nodes spin: LoopExecutor (delivering the messages of the nodes it spins
-    to each other in-process with `intra_process`: fxtsmc_node.intra_process), or the one
-    FXTSMC_EXECUTOR names."""
+def executor_choice() -> str:
+    """The executor FXTSMC_EXECUTOR names (default: loop); ValueError for another."""
     choice = os.environ.get("FXTSMC_EXECUTOR", DEFAULT_EXECUTOR)
     if choice not in EXECUTORS:
         raise ValueError(f"FXTSMC_EXECUTOR: expected one of {sorted(EXECUTORS)}, got {choice!r}")
-    return LoopExecutor(intra_process=intra_process) if choice == "loop" else EXECUTORS[choice]()
+    return choice
+
+
+def make_executor(intra_process: bool = False, dds_ignores_local: bool = False):
+    """The executor the nodes spin: LoopExecutor (delivering the messages of the nodes it spins
+    to each other in-process with `intra_process`: fxtsmc_node.intra_process), or the one
+    FXTSMC_EXECUTOR names."""
+    choice = executor_choice()
+    if choice != "loop":
+        return EXECUTORS[choice]()
+    return LoopExecutor(intra_process=intra_process, dds_ignores_local=dds_ignores_local)
 
 
 class StopRequest:
@@ -117,22 +126,24 @@ def spin_nodes(node_classes, args=None) -> None:
         print(f"{names[0]}: {error}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER) from None
     try:  # nodes composed in one process take each other's messages in-process, unless switched off
-        intra_process = len(node_classes) > 1 and local_delivery.enabled()
+        intra_process = len(node_classes) > 1 and local_delivery.enabled() and executor_choice() == "loop"
     except ValueError as error:
         print(f"{names[0]}: {error}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER) from None
     stop = stop_on_signals()
     try:
-        init_rclpy(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        dds_ignores_local = init_rclpy(ignore_local_endpoints=intra_process, args=args,
+                                       signal_handler_options=SignalHandlerOptions.NO)
     except TransportError as error:
         print(f"{names[0]}: {error}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER) from None
     nodes = []
     refused = None
     try:
-        for node_class in node_classes:
-            nodes.append(node_class())
-        executor = make_executor(intra_process)
+        executor = make_executor(intra_process, dds_ignores_local)
+        with getattr(executor, "creating_nodes", contextlib.nullcontext)():
+            for node_class in node_classes:
+                nodes.append(node_class())
         for node in nodes:
             executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
