@@ -105,12 +105,10 @@ class IntraProcess:
             by_id[id(subscription)] = target
             by_topic.setdefault((subscription.topic_name, subscription.msg_type), []).append(target)
         self._targets = by_id
-        publishers_by_topic = collections.Counter()
+        publishers_of = collections.Counter()  # id(subscription) -> its local publishers
         pairs = set()
         for publisher in publishers:
-            topic = (publisher.topic_name, publisher.msg_type)
-            publishers_by_topic[topic] += 1
-            local = [target for target in by_topic.get(topic, [])
+            local = [target for target in by_topic.get((publisher.topic_name, publisher.msg_type), [])
                      if forms.matches(publisher.qos_profile, target.subscription.qos_profile)]
             if not hasattr(publisher, "_fxtsmc_dds_publish"):
                 publisher._fxtsmc_dds_publish = publisher.publish
@@ -121,6 +119,7 @@ class IntraProcess:
             for target in local:
                 pair = (id(publisher), id(target.subscription))
                 pairs.add(pair)
+                publishers_of[id(target.subscription)] += 1
                 if (pair not in self._pairs and self.dds_ignores_local and id(publisher) in self._kept
                         and forms.is_transient_local(target.subscription.qos_profile)):
                     for message in self._kept[id(publisher)]:  # a late reader's history (transient local)
@@ -129,9 +128,8 @@ class IntraProcess:
                 _count_local(publisher, "get_subscription_count", len(local))
         self._pairs = pairs
         if self.dds_ignores_local:
-            for topic, targets in by_topic.items():
-                for target in targets:
-                    _count_local(target.subscription, "get_publisher_count", publishers_by_topic[topic])
+            for target in by_id.values():
+                _count_local(target.subscription, "get_publisher_count", publishers_of[id(target.subscription)])
 
     def kept_before_connect(self, publisher, message) -> None:
         """A message published before `publisher` was connected: kept if it is transient local."""
