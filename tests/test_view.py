@@ -465,7 +465,7 @@ def test_in_a_browser_a_replay_plays_to_the_last_message(recorded_bag, tmp_path)
 # ------------------------------------------------------------------ the view never disturbs the run
 
 
-def _joint_states(bag: Path) -> dict[str, list[bytes]]:
+def _loop_messages(bag: Path) -> dict[str, list[bytes]]:
     """The bag's joint states and diagnostics, each topic's in the order recorded (two writers'
     messages interleave in the order the recorder heard them, which timing decides)."""
     from fxtsmc_bag.storage import open_bag
@@ -506,7 +506,7 @@ def test_a_view_stopped_for_5_s_changes_nothing_in_the_bag(recorded_bag, tmp_pat
         view.send_signal(signal.SIGCONT)
         terminate(view, 10)
     assert "controller parameters shown" in view_log.read_text()  # it was attached to this graph
-    assert _joint_states(bag) == _joint_states(recorded_bag)
+    assert _loop_messages(bag) == _loop_messages(recorded_bag)
 
 
 def test_a_stopped_view_delays_no_reset_and_no_shutdown(probe, ros_env, view, free_graph):

@@ -113,14 +113,15 @@ class IntraProcess:
             if not hasattr(publisher, "_fxtsmc_dds_publish"):
                 publisher._fxtsmc_dds_publish = publisher.publish
                 publisher.publish = _LocalPublish(self, publisher)
-                if forms.is_transient_local(publisher.qos_profile):
-                    self._kept_history(publisher)
+                if self.dds_ignores_local and forms.is_transient_local(publisher.qos_profile):
+                    self._kept_history(publisher)  # a late local reader's history: DDS no longer gives it
             publisher.publish.targets = local
+            publisher.publish.keeps = id(publisher) in self._kept
             for target in local:
                 pair = (id(publisher), id(target.subscription))
                 pairs.add(pair)
                 publishers_of[id(target.subscription)] += 1
-                if (pair not in self._pairs and self.dds_ignores_local and id(publisher) in self._kept
+                if (pair not in self._pairs and id(publisher) in self._kept
                         and forms.is_transient_local(target.subscription.qos_profile)):
                     for message in self._kept[id(publisher)]:  # a late reader's history (transient local)
                         self._hold(target, self._form(message, target))
@@ -225,9 +226,10 @@ class _LocalPublish:
 
     def __init__(self, intra: IntraProcess, publisher) -> None:
         self.intra, self.publisher, self.targets = intra, publisher, []
+        self.keeps = False  # transient local under dds_ignores_local: its newest messages kept
 
     def __call__(self, message) -> None:
-        if self.targets or self.intra.dds_ignores_local:
+        if self.targets or self.keeps:
             self.intra.publish(self.publisher, message, self.targets)
         else:
             self.publisher._fxtsmc_dds_publish(message)
