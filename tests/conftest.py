@@ -176,12 +176,31 @@ FAST_GRAPH_TESTS = (  # the graph's share of the fast subset: one bit-for-bit lo
 )
 
 
+# The longest files first (serial, `--durations=0` of a run, 2026-12-22, in seconds), so that
+# with workers (`--dist loadfile`, files handed out in this order) none is left with a long
+# file while the others are idle; the rest keep their order.
+LONGEST_FILES = (
+    "test_readme_numbers.py",  # 99
+    "test_view.py",  # 93
+    "test_bringup.py",  # 80
+    "test_design_readme.py",  # 76
+    "test_sensing_numbers.py",  # 72
+    "test_protective_stop_graph.py",  # 62
+    "test_ros2cli_jazzy.py",  # 53
+    "test_urdf_cli.py",  # 45
+    "test_bringup_domains.py",  # 43
+    "test_node_parameters.py",  # 41
+)
+
+
 def _test_id(item) -> str:
     """file.py::test[params] (the node id without its folder)."""
     return item.nodeid.rsplit("/", 1)[-1]
 
 
 def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest in order
     for item in items:
         file, test_id = item.path.name, _test_id(item)
         fixtures = set(getattr(item, "fixturenames", ()))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -589,6 +590,31 @@ def test_qos_adaptation_follows_rosbag2():
                                                                        "transient_local")
     assert old["deadline"] == layout.DURATION_INFINITE
     assert layout.parse_qos_profiles(layout.dump_qos_profiles([reliable])) == [reliable]
+
+
+def test_qos_overrides_follow_rosbag2s_schema_and_refuse_the_rest():
+    """--qos-profile-overrides-path: topic -> policies, the rest rosbag2's defaults (QoS(10))."""
+    profiles = layout.qos_overrides("/a: {history: keep_all, reliability: best_effort}\n"
+                                    "/b: {depth: 20000, deadline: {sec: 1, nsec: 5}}\n", "o.yaml")
+    assert profiles["/a"] == layout.normalized_qos({"history": "keep_all", "depth": 10, "reliability": "best_effort"})
+    assert (profiles["/b"]["history"], profiles["/b"]["depth"], profiles["/b"]["reliability"],
+            profiles["/b"]["deadline"]) == ("keep_last", 20000, "reliable", {"sec": 1, "nsec": 5})
+    for text, named in [("[1, 2]", "a mapping of topic names"), ("/a: keep_all", "/a"),
+                        ("/a: {history: keep_some}", "/a: history: expected one of"),
+                        ("/a: {depth: -1}", "/a: depth: expected an integer >= 0"),
+                        ("/a: {depth: true}", "/a: depth"), ("/a: {deadline: {sec: 1}}", "/a: deadline"),
+                        ("/a: {colour: red}", "/a: colour: not a QoS policy"), ("/a: [", "not YAML")]:
+        with pytest.raises(layout.LayoutError, match=re.escape(named)):
+            layout.qos_overrides(text, "o.yaml")
+
+
+def test_a_bad_qos_overrides_file_is_a_clear_error(recorded, tmp_path):
+    bad = tmp_path / "overrides.yaml"
+    bad.write_text("/joint_states: {reliability: sometimes}\n")
+    _fails_cleanly(["play", str(recorded["folder"]), "--qos-profile-overrides-path", str(bad)],
+                   "overrides.yaml: /joint_states: reliability: expected one of")
+    _fails_cleanly(["play", str(recorded["folder"]), "--qos-profile-overrides-path", str(tmp_path / "none.yaml")],
+                   "none.yaml", "No such file")
 
 
 def test_message_definition_appends_each_dependency_once():

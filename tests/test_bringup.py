@@ -244,7 +244,7 @@ def test_the_report_from_the_bag_equals_the_live_run(paper68_run):
     assert parameters["fxtsmc_plant"]["ros__parameters"]["scenario"] == "paper68"
 
 
-def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run):
+def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run, tmp_path):
     """Play /joint_states of the recorded run into a fresh graph with no controller (another
     domain): the same count, stamps and values as recorded."""
     _, bag, err, _ = paper68_run
@@ -269,24 +269,36 @@ def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run):
         node.create_subscription(JointState, "/joint_states", got.append,
                                  QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE))
         deadline = time.monotonic() + 120
+        offered = []
         while len(got) < int(sys.argv[1]) and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
-        print(json.dumps([[m.header.stamp.sec, m.header.stamp.nanosec, list(m.name), list(m.position),
-                           list(m.velocity), list(m.effort)] for m in got]))
+            offered = offered or [p.qos_profile.durability.name
+                                  for p in node.get_publishers_info_by_topic("/joint_states")]
+        print(json.dumps({"offered": offered, "messages": [
+            [m.header.stamp.sec, m.header.stamp.nanosec, list(m.name), list(m.position), list(m.velocity),
+             list(m.effort)] for m in got]}))
     """)
     listener = subprocess.Popen([sys.executable, "-c", listener_code, str(len(recorded))], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        # The player's writer keeps the last 1000 (the recorded QoS) and the listener is a plain
-        # rclpy node: play at twice the recorded pace, which it follows on a loaded machine too.
+        # At twice the recorded pace. The player's writer would keep the last 10 (rosbag2's
+        # default history): a listener starved for 5 ms on a loaded machine then misses what it
+        # had not acknowledged (message 7 019 of 10 001, once). As rosbag2 allows, the history is
+        # overridden to hold the whole bag, transient local: every message stays for the listener
+        # (the durability, unlike the history, is what the listener sees offered).
+        overrides = tmp_path / "qos_overrides.yaml"
+        overrides.write_text(f"/joint_states: {{history: keep_last, depth: {len(recorded)}, "
+                             f"durability: transient_local}}\n")
         play = subprocess.run([sys.executable, "-m", "fxtsmc_bag", "play", str(bag), "--topics", "/joint_states",
-                               "--rate", "2", "--wait-for-subscribers", "30"], env=env, capture_output=True,
-                              text=True, timeout=300)
+                               "--rate", "2", "--wait-for-subscribers", "30", "--qos-profile-overrides-path",
+                               str(overrides)], env=env, capture_output=True, text=True, timeout=300)
         assert play.returncode == 0, play.stderr
         out, err = listener.communicate(timeout=150)
     finally:
         listener.kill()
-    replayed = [tuple(x) for x in json.loads(out)]
+    heard = json.loads(out)
+    assert heard["offered"] == ["TRANSIENT_LOCAL"]  # the override, as DDS offers it
+    replayed = [tuple(x) for x in heard["messages"]]
     assert len(recorded) == STEPS + 1 or (len(recorded) > STEPS + 1 and "republishing" in err)  # see above
     assert replayed == [tuple(x) for x in recorded]
 

@@ -185,7 +185,9 @@ def test_a_run_driven_to_diverge_warns_then_stops_with_error_and_never_reads_ok(
         assert process.poll() is None, f"the graph ended with {process.returncode}"
     finally:
         stop([process])
-    stamps = sorted(diagnostics)
+    # the answers to states heard: the probe takes the two topics as they come, so the last
+    # diagnostics may be heard before their state (a state missed before it still fails below)
+    stamps = sorted(t for t in diagnostics if t <= max(states))
     e = {t: np.abs(diagnostics[t]["e"]) for t in stamps}
     # 3 e(0): the rule, from the first state answered (free-running, state 0 may go unanswered)
     bound = error_bound_rule(float(e[stamps[0]].max()))

@@ -29,7 +29,7 @@ def test_one_version_in_the_command_every_package_and_the_changelog():
     for package in PACKAGES:
         assert ElementTree.parse(package / "package.xml").findtext("version") == version, package.name
         assert f'version="{version}"' in (package / "setup.py").read_text(), package.name
-    latest = re.search(r"^## (\S+)", (ROOT / "CHANGELOG.md").read_text(), flags=re.M)
+    latest = re.search(r"^## (?!\[Unreleased\])(\S+)", (ROOT / "CHANGELOG.md").read_text(), flags=re.M)
     assert latest and latest.group(1) == version
 
 

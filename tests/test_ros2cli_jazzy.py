@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import re
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 import yaml
@@ -25,6 +26,24 @@ RECORDED = yaml.safe_load(RECORDING.read_text())["steps"]
 # `topic hz` without a daemon: a WARNING first when the topic is not yet discovered at its first
 # look (Jazzy's own hz printed one in the recording, its node having just started); left out.
 NOT_YET_PUBLISHED = re.compile(r"^WARNING: topic \[.*\] does not appear to be published yet$")
+CHANGES_STATE = (["param", "set"], ["param", "load"])  # what a later step may read back
+AT_ONCE = 6  # commands of one batch run together: each mostly waits (discovery, a spin, a timeout)
+
+
+def batches(steps: list[dict]) -> list[list[dict]]:
+    """The steps in the recorded order, cut where order matters: a set or load, and a listing
+    (it sees every node in the graph, the other commands' too), are a batch of their own; the
+    steps between them only read a node or a topic, and run together."""
+    def alone(step):
+        return step["kind"] == "listing" or step["argv"][:2] in CHANGES_STATE
+
+    out = []
+    for step in steps:
+        if alone(step) or not out or alone(out[-1][0]):
+            out.append([step])
+        else:
+            out[-1].append(step)
+    return out
 
 
 def shape(text: str) -> list[str]:
@@ -45,13 +64,18 @@ def replayed():
     processes = start_nodes(env)
     try:
         wait_until_listed(STAND_IN, env)
-        results = {}
-        for step in RECORDED:
+
+        def replay(step):
             for _ in range(LISTING_ATTEMPTS if step["kind"] == "listing" else 1):
                 result = run_command(STAND_IN, step["argv"], step["kind"], env, HZ_INTERRUPT_AFTER_S)
                 if result["stdout"] == step["stdout"]:
                     break
-            results[step["id"]] = result
+            return result
+
+        results = {}
+        with ThreadPoolExecutor(AT_ONCE) as pool:
+            for batch in batches(RECORDED):
+                results.update(zip([step["id"] for step in batch], pool.map(replay, batch)))
         yield results
     finally:
         stop_nodes(processes)

@@ -156,6 +156,57 @@ def normalized_qos(profile: dict) -> dict:
     }
 
 
+QOS_OVERRIDE_DEFAULT = {"history": "keep_last", "depth": 10}  # rosbag2's Rosbag2QoS(): rclcpp::QoS(10)
+_OVERRIDE_CHOICES = {"history": _HISTORY[:3], "reliability": _RELIABILITY[:3] + _RELIABILITY[4:],
+                     "durability": _DURABILITY[:3] + _DURABILITY[4:], "liveliness": ("system_default", "automatic",
+                                                                                    "manual_by_topic", "best_available")}
+_OVERRIDE_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+
+
+def qos_overrides(text: str, where: str) -> dict[str, dict]:
+    """{topic: the QoS profile to use for it} from the YAML of `--qos-profile-overrides-path`
+    (rosbag2's schema: topic name -> policy short names and values, durations as {sec, nsec}); a
+    policy not given takes rosbag2's default (QOS_OVERRIDE_DEFAULT, then normalized_qos's).
+    LayoutError naming `where`, the topic and the policy for anything else."""
+    try:
+        loaded = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise LayoutError(f"{where}: not YAML: {error}") from None
+    if not isinstance(loaded, dict):
+        raise LayoutError(f"{where}: expected a mapping of topic names to QoS policies")
+    profiles = {}
+    for topic, policies in loaded.items():
+        if not isinstance(topic, str) or not isinstance(policies, dict):
+            raise LayoutError(f"{where}: {topic!r}: expected a topic name and a mapping of QoS policies")
+        for name, value in policies.items():
+            problem = _override_problem(name, value)
+            if problem:
+                raise LayoutError(f"{where}: {topic}: {name}: {problem}")
+        profiles[topic] = normalized_qos({**QOS_OVERRIDE_DEFAULT, **policies})
+    return profiles
+
+
+def _override_problem(name, value) -> str | None:
+    """Why `value` is not a valid override of policy `name` (None if it is)."""
+    if name in _OVERRIDE_CHOICES:
+        if value not in _OVERRIDE_CHOICES[name]:
+            return f"expected one of {', '.join(_OVERRIDE_CHOICES[name])}, got {value!r}"
+    elif name == "depth":
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            return f"expected an integer >= 0, got {value!r}"
+    elif name in _OVERRIDE_DURATIONS:
+        if not (isinstance(value, dict) and set(value) == {"sec", "nsec"}
+                and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value.values())):
+            return f"expected {{sec: int, nsec: int}} (both, >= 0), got {value!r}"
+    elif name == "avoid_ros_namespace_conventions":
+        if not isinstance(value, bool):
+            return f"expected true or false, got {value!r}"
+    else:
+        return (f"not a QoS policy (one of {', '.join([*_OVERRIDE_CHOICES, 'depth', *_OVERRIDE_DURATIONS])}, "
+                f"avoid_ros_namespace_conventions)")
+    return None
+
+
 def dump_qos_profiles(profiles: Iterable[dict]) -> str:
     """Channel metadata `offered_qos_profiles`: a YAML sequence of profiles."""
     return yaml.safe_dump([normalized_qos(p) for p in profiles], sort_keys=False,

@@ -14,10 +14,11 @@ import functools
 import math
 import re
 import sys
+from pathlib import Path
 
 from fxtsmc_bag import COMMAND_HELP
 from fxtsmc_bag.info import info_text
-from fxtsmc_bag.layout import LayoutError
+from fxtsmc_bag.layout import LayoutError, qos_overrides
 from fxtsmc_bag.reindex import reindex
 from fxtsmc_bag.storage import CHUNK_BYTES, BagError, open_bag
 
@@ -94,8 +95,15 @@ def _play(args) -> int | str:
     options = PlayOptions(rate=args.rate, topics=tuple(args.topics or ()), loop=args.loop,
                           clock_hz=(DEFAULT_CLOCK_HZ if args.clock == -1 else args.clock or 0.0),
                           start_offset_s=args.start_offset, delay_s=args.delay,
-                          wait_for_subscribers_s=args.wait_for_subscribers)
+                          wait_for_subscribers_s=args.wait_for_subscribers,
+                          qos_overrides=_qos_overrides(args.qos_profile_overrides_path))
     return play(open_bag(args.bag_path), options)
+
+
+def _qos_overrides(path: str | None) -> dict:
+    """--qos-profile-overrides-path's profiles ({} without it); an unreadable or invalid file is
+    the handler's error (_guarded)."""
+    return {} if path is None else qos_overrides(Path(path).read_text(encoding="utf-8"), path)
 
 
 def _info(args) -> None:
@@ -153,6 +161,8 @@ def add_command(commands) -> None:
                       help="(fxtsmc extension) Before the delay, wait up to S seconds until "
                            "every played topic has a matched subscription, then 0.5 s for the "
                            "subscriptions to match back.")
+    play.add_argument("--qos-profile-overrides-path", metavar="FILE",
+                      help="Path to a yaml file defining overrides of the QoS profile for specific topics.")
     play.set_defaults(handler=_guarded(_play))
 
     info = verbs.add_parser("info", help="Print information about a bag to the screen",

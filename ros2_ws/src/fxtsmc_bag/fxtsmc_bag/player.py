@@ -2,7 +2,8 @@
 
 Messages go out in log-time order; message k is sent at wall time
 `start + delay + (t_k - t_first - start_offset) / rate`. Each topic's publisher offers the
-recorded QoS (rosbag2's adapt_offer_to_recorded_offers). `--clock HZ` publishes the playback
+recorded QoS (rosbag2's adapt_offer_to_recorded_offers), or the one `--qos-profile-overrides-path`
+gives it (`layout.qos_overrides`). `--clock HZ` publishes the playback
 time on /clock (rosgraph_msgs/Clock, KeepLast(1) best effort, like rclcpp::ClockQoS).
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable, Iterator
+import dataclasses
 from dataclasses import dataclass
 
 import rclpy
@@ -36,6 +38,7 @@ class PlayOptions:
     start_offset_s: float = 0.0
     delay_s: float = 0.0
     wait_for_subscribers_s: float = 0.0  # fxtsmc extension: wait until every topic has one
+    qos_overrides: dict = dataclasses.field(default_factory=dict)  # topic -> QoS profile (metadata v9 form)
 
 
 def scheduled(messages: Iterable[BagMessage], *, first_ns: int, start_offset_s: float,
@@ -72,7 +75,8 @@ def play(bag: Bag, options: PlayOptions) -> int:
         publishers = {
             t.name: node.create_publisher(
                 classes[t.name], t.name,
-                ros.qos_profile(layout.publisher_qos_for_recording(list(t.offered_qos_profiles))))
+                ros.qos_profile(options.qos_overrides.get(t.name)
+                                or layout.publisher_qos_for_recording(list(t.offered_qos_profiles))))
             for t in chosen}
         clock = _clock_publisher(node) if options.clock_hz > 0 else None
         _wait_for_subscribers(publishers, options.wait_for_subscribers_s, stop)
