@@ -1,12 +1,13 @@
 """(l) Intra-process delivery in the composed graph (issue 34; fxtsmc_node.intra_process): the
 lockstep graph of paper68 (the three nodes composed, `fxtsmc bringup`'s default) with
-FXTSMC_INTRA_PROCESS on and off, against the in-process loop of the same rates measured in the
+FXTSMC_INTRA_PROCESS on (the outside copies written after the wake's local work, the default;
+and at each publish, FXTSMC_INTRA_OUTSIDE_WRITES=at_publish) and off, against the in-process loop of the same rates measured in the
 same rounds: control 1 kHz with physics 1 kHz unrecorded and recorded, and physics 10 kHz
 unrecorded (INTRA_S of sim time each); then free-running at real time, 1 kHz / 10 kHz, FREE_S
 recorded, the paper's law as printed (explicit): late ticks, late commands, command latency
 p50/p99, watchdog trips, and the position RMSE against the lockstep run's, beside the machine's
 own 1 kHz floor (`tick_floor`: an empty Python loop sleeping to 1 kHz deadlines) measured in the
-same rounds. INTRA_ROUNDS interleaved rounds (on/off order swapped each round), medians. Run:
+same rounds. INTRA_ROUNDS interleaved rounds (the order of the switches rotated each round), medians. Run:
 `FXTSMC_BENCH_ONLY=intra python benchmarks/bench.py` (also part of `make bench`).
 """
 
@@ -22,7 +23,11 @@ from pathlib import Path
 INTRA_S = float(os.environ.get("FXTSMC_BENCH_INTRA_S", "10"))
 FREE_S = float(os.environ.get("FXTSMC_BENCH_INTRA_FREE_S", "20"))
 INTRA_ROUNDS = int(os.environ.get("FXTSMC_BENCH_INTRA_ROUNDS", "3"))
-SWITCHES = ("on", "off")
+SWITCHES = {  # name: the composed process's environment
+    "on": {"FXTSMC_INTRA_PROCESS": "on", "FXTSMC_INTRA_OUTSIDE_WRITES": "after_local"},
+    "on, writes at publish": {"FXTSMC_INTRA_PROCESS": "on", "FXTSMC_INTRA_OUTSIDE_WRITES": "at_publish"},
+    "off": {"FXTSMC_INTRA_PROCESS": "off"},
+}
 LOCKSTEP_RUNS = {  # name: (physics rate, recorded)
     "1k/1k": (1000.0, False),
     "1k/1k rec": (1000.0, True),
@@ -46,11 +51,11 @@ def _graph(switch: str, env: dict, workdir: Path, *, physics_rate_hz: float, rec
     from fxtsmc_bringup.bringup import Outcome, run_bringup
     from fxtsmc_bringup.plan import BringupPlan
 
-    bag = workdir / f"{switch}-{mode}-{physics_rate_hz:g}-{time.monotonic_ns()}" if recorded else None
+    bag = workdir / f"{switch.replace(', ', '-')}-{mode}-{physics_rate_hz:g}-{time.monotonic_ns()}" if recorded else None
     plan = BringupPlan(scenario="paper68", mode=mode, duration_s=duration_s, control_rate_hz=CONTROL_HZ,
                        physics_rate_hz=physics_rate_hz, bag_dir=bag,
                        **({"real_time_factor": 1.0} if mode == "free" else {}))
-    run = run_bringup(plan, env=dict(env, FXTSMC_INTRA_PROCESS=switch))
+    run = run_bringup(plan, env=dict(env, **SWITCHES[switch]))
     if bag is not None:
         shutil.rmtree(bag, ignore_errors=True)
     if run.outcome is not Outcome.DONE:
@@ -74,7 +79,8 @@ def measure_intra_process(env: dict, tick_floor) -> dict:
     domain = int(env["ROS_DOMAIN_ID"])
     try:
         for k in range(INTRA_ROUNDS):
-            switches = SWITCHES if k % 2 == 0 else tuple(reversed(SWITCHES))
+            names = list(SWITCHES)
+            switches = names[k % len(names):] + names[:k % len(names)]
             for name, (physics_rate_hz, recorded) in LOCKSTEP_RUNS.items():
                 rows["in-process"][name].append({"us_per_step": _in_process_us_per_step(physics_rate_hz)})
                 for switch in switches:
@@ -121,8 +127,8 @@ def print_intra_process(section: dict) -> None:
         print(f"  {name:9s} in-process {1e6 / loop_us:6.0f} steps/s ({loop_us:5.1f} µs)   " + "   ".join(cells))
     step_10k = {switch: m[switch]["1k/10k"].get("us_per_step") for switch in SWITCHES}
     limit = m["in-process"]["1k/10k"]["us_per_step"] + 100.0
-    print(f"  physics 10 kHz: graph step {step_10k['on']:.0f} µs (intra on), {step_10k['off']:.0f} µs (off); "
-          f"target <= in-process step + 100 µs = {limit:.0f} µs")
+    print("  physics 10 kHz: graph step " + ", ".join(f"{us:.0f} µs (intra {switch})" for switch, us in step_10k.items())
+          + f"; target <= in-process step + 100 µs = {limit:.0f} µs")
     lockstep = m["on"]["1k/10k"].get("rmse_position_rad")
     floor = m["floor"]["free"]
     print(f"  free-running at real time, 1 kHz / 10 kHz, {FREE_S:g} s recorded, explicit; the machine's floor (an "

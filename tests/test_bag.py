@@ -615,6 +615,10 @@ def test_a_bad_qos_overrides_file_is_a_clear_error(recorded, tmp_path):
                    "overrides.yaml: /joint_states: reliability: expected one of")
     _fails_cleanly(["play", str(recorded["folder"]), "--qos-profile-overrides-path", str(tmp_path / "none.yaml")],
                    "none.yaml", "No such file")
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(bytes(range(128, 256)))
+    _fails_cleanly(["play", str(recorded["folder"]), "--qos-profile-overrides-path", str(binary)],
+                   "binary.yaml: not a text file")
 
 
 def test_message_definition_appends_each_dependency_once():

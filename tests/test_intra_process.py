@@ -26,6 +26,7 @@ from rosbags.rosbag2 import Reader
 from std_msgs.msg import Float64MultiArray
 
 from fxtsmc_msgs_py import interface as fx
+from fxtsmc_node.intra_process import IntraProcess
 from fxtsmc_node.loop_executor import LoopExecutor
 from helpers.cli import FXTSMC
 from helpers.domains import fresh_domain_id
@@ -115,6 +116,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray, UInt32
 from fxtsmc_msgs_py import interface as fx
 from fxtsmc_node.dds_transport import init_rclpy
+from fxtsmc_node.intra_process import IntraProcess
 from fxtsmc_node.loop_executor import LoopExecutor
 import time
 def spin_until(executor, condition, timeout_s):
@@ -218,8 +220,62 @@ def test_a_composed_bringup_records_the_same_bytes_with_it_on_and_off(ros_env, t
         assert on[topic] == off[topic], topic
 
 
-def test_a_bad_switch_is_one_line_and_exit_2(ros_env):
-    done = subprocess.run([sys.executable, "-m", "fxtsmc_bringup.graph"], env={**ros_env, "FXTSMC_INTRA_PROCESS": "yes"},
+@pytest.mark.parametrize("switch, value, choices", [("FXTSMC_INTRA_PROCESS", "yes", "on, off"), (
+    "FXTSMC_INTRA_OUTSIDE_WRITES", "later", "after_local, at_publish")])
+def test_a_bad_switch_is_one_line_and_exit_2(ros_env, switch, value, choices):
+    done = subprocess.run([sys.executable, "-m", "fxtsmc_bringup.graph"], env={**ros_env, switch: value},
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
-    assert done.stderr.strip() == "fxtsmc_trajectory: FXTSMC_INTRA_PROCESS: expected one of on, off, got 'yes'"
+    assert done.stderr.strip() == f"fxtsmc_trajectory: {switch}: expected one of {choices}, got {value!r}"
+
+
+class _Qos:
+    depth = 1
+
+
+class _Entity:
+    """A publisher or subscription as IntraProcess reads one (no rclpy: its order of calls only)."""
+
+    def __init__(self, topic: str, log: list) -> None:
+        self.topic_name, self.msg_type, self.qos_profile, self.raw, self.log = topic, bytes, _Qos(), True, log
+
+    def publish(self, message) -> None:  # a publisher's DDS write
+        self.log.append(("dds", self.topic_name, message))
+
+    def get_subscription_count(self) -> int:
+        return 0
+
+    get_publisher_count = get_subscription_count
+
+
+class _Forms:
+    takes_message_info = is_keep_all = is_transient_local = staticmethod(lambda _: False)
+    matches = staticmethod(lambda publisher_qos, subscription_qos: True)
+
+
+@pytest.mark.parametrize("after_local", [True, False])
+def test_the_outside_copies_of_a_wake_are_written_after_its_local_work_in_order(after_local):
+    """The plant's state, the controller's answer to it and the plant's use of it, in one wake:
+    with outside_after_local the DDS writes of both come after all three, in publication order;
+    at_publish, each at its publish. Outside a wake, a publish is written at once."""
+    log = []
+    state, command = _Entity("/joint_states", log), _Entity("/commands", log)
+    controller, plant = _Entity("/joint_states", log), _Entity("/commands", log)
+    intra = IntraProcess(_Forms, dds_ignores_local=True, outside_after_local=after_local)
+    intra.connect([state, command], [controller, plant])
+
+    def run_callback(subscription, message, info):
+        log.append(("local", subscription.topic_name, message))
+        if subscription is controller:
+            command.publish(b"answer to " + message)
+
+    intra.begin_wake()
+    state.publish(b"s1")
+    intra.run(run_callback)
+    intra.end_wake()
+    local = [("local", "/joint_states", b"s1"), ("local", "/commands", b"answer to s1")]
+    writes = [("dds", "/joint_states", b"s1"), ("dds", "/commands", b"answer to s1")]
+    assert log == (local + writes if after_local else [writes[0], local[0], writes[1], local[1]])
+    log.clear()
+    command.publish(b"outside a wake")
+    assert log == [("dds", "/commands", b"outside a wake")]

@@ -103,7 +103,13 @@ def _play(args) -> int | str:
 def _qos_overrides(path: str | None) -> dict:
     """--qos-profile-overrides-path's profiles ({} without it); an unreadable or invalid file is
     the handler's error (_guarded)."""
-    return {} if path is None else qos_overrides(Path(path).read_text(encoding="utf-8"), path)
+    if path is None:
+        return {}
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise LayoutError(f"{path}: not a text file") from None
+    return qos_overrides(text, path)
 
 
 def _info(args) -> None:

@@ -29,6 +29,12 @@ The DDS copy, two ways:
   copy: dropped, with the older ones of that publisher (a keep-last reader may have dropped
   their copies). Here a subscription that takes the other form or the message info keeps DDS.
 
+The outside copies, with `dds_ignores_local` (OUTSIDE_SWITCH): written after the wake's local
+work (`begin_wake`, then `end_wake` once `run` has delivered what it could), in the order they
+were published, so that the plant's state, the controller's answer and the plant's use of it
+come before the DDS writes of all three; or at each publish ("at_publish", as before). A publish
+outside a wake (node creation, a task, shutdown) is written at once.
+
 No rclpy import: the executor passes its nodes' publishers and subscriptions, and `forms`
 (loop_executor.RclpyForms) says what rclpy knows of them.
 """
@@ -42,16 +48,29 @@ import time
 
 SWITCH = "FXTSMC_INTRA_PROCESS"  # "off": every message over DDS, as between processes
 CHOICES = ("on", "off")
+OUTSIDE_SWITCH = "FXTSMC_INTRA_OUTSIDE_WRITES"  # when the outside copies are written (module docstring)
+OUTSIDE_CHOICES = ("after_local", "at_publish")
 COPIES_KEPT = 64  # per local subscription and publisher: the DDS copies awaited, newest
 BUDGET_S = 0.002  # wall: the longest run of local deliveries before the executor looks at DDS again
 
 
+def _choice(switch: str, choices: tuple[str, ...]) -> str:
+    """The switch's value (its first choice when unset); ValueError for another value."""
+    choice = os.environ.get(switch, choices[0])
+    if choice not in choices:
+        raise ValueError(f"{switch}: expected one of {', '.join(choices)}, got {choice!r}")
+    return choice
+
+
 def enabled() -> bool:
     """Whether the switch leaves it on (the default); ValueError for another value."""
-    choice = os.environ.get(SWITCH, "on")
-    if choice not in CHOICES:
-        raise ValueError(f"{SWITCH}: expected one of {', '.join(CHOICES)}, got {choice!r}")
-    return choice == "on"
+    return _choice(SWITCH, CHOICES) == "on"
+
+
+def outside_after_local() -> bool:
+    """Whether the outside copies wait for the wake's local work (the default); ValueError for
+    another value."""
+    return _choice(OUTSIDE_SWITCH, OUTSIDE_CHOICES) == "after_local"
 
 
 class _Target:
@@ -82,8 +101,10 @@ class _Target:
 class IntraProcess:
     """The local deliveries of one executor's nodes (see module)."""
 
-    def __init__(self, forms, *, dds_ignores_local: bool = False) -> None:
+    def __init__(self, forms, *, dds_ignores_local: bool = False, outside_after_local: bool = False) -> None:
         self.forms, self.dds_ignores_local = forms, dds_ignores_local
+        self.outside_after_local = outside_after_local and dds_ignores_local
+        self._outside: list | None = None  # in a wake that holds them: [(publisher, message)], publication order
         self._targets: dict[int, _Target] = {}  # id(subscription) -> its target
         self._queue: collections.deque[list] = collections.deque()  # [target, message, live], publication order
         self._kept: dict[int, collections.deque] = {}  # id(transient-local publisher) -> its newest messages
@@ -158,7 +179,25 @@ class IntraProcess:
         kept = self._kept.get(id(publisher))
         if kept is not None:
             kept.append(message)
-        publisher._fxtsmc_dds_publish(message)
+        self.write_outside(publisher, message)
+
+    def write_outside(self, publisher, message) -> None:
+        """The DDS write of a publication: held until `end_wake` in a wake that holds them."""
+        if self._outside is not None:
+            self._outside.append((publisher, message))
+        else:
+            publisher._fxtsmc_dds_publish(message)
+
+    def begin_wake(self) -> None:
+        """From here to `end_wake`, the outside copies are held (outside_after_local)."""
+        if self.outside_after_local:
+            self._outside = []
+
+    def end_wake(self) -> None:
+        """The outside copies held since `begin_wake`, written in publication order."""
+        held, self._outside = self._outside, None
+        for publisher, message in held or ():
+            publisher._fxtsmc_dds_publish(message)
 
     def _form(self, message, target):
         """`message` in the form `target`'s subscription takes."""
@@ -232,4 +271,4 @@ class _LocalPublish:
         if self.targets or self.keeps:
             self.intra.publish(self.publisher, message, self.targets)
         else:
-            self.publisher._fxtsmc_dds_publish(message)
+            self.intra.write_outside(self.publisher, message)

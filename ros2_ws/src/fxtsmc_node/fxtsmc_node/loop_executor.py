@@ -20,7 +20,8 @@ a blocking wait always includes them.
 With `intra_process` (fxtsmc_node.intra_process; the composed graph's), a message one of its nodes
 publishes reaches the subscriptions of its other nodes in the same wake, after the callback that
 published it; its DDS copy never comes (`dds_ignores_local`: the participant matches no local
-endpoints) or is dropped when those subscriptions take it. While local deliveries are pending
+endpoints) or is dropped when those subscriptions take it. With `outside_after_local` the
+wake's DDS writes wait until its local deliveries are done. While local deliveries are pending
 the next wait only polls.
 
 Single-threaded: callback groups are not consulted (every callback runs alone anyway), and a
@@ -128,9 +129,11 @@ class LoopExecutor(Executor):
     """A single-threaded rclpy executor that spins with little Python per wake (see module)."""
 
     def __init__(self, *, context=None, drain: bool = False, batch_period_s: float = 0.0,
-                 intra_process: bool = False, dds_ignores_local: bool = False) -> None:
+                 intra_process: bool = False, dds_ignores_local: bool = False,
+                 outside_after_local: bool = False) -> None:
         super().__init__(context=context)
-        self.intra_process = IntraProcess(RclpyForms, dds_ignores_local=dds_ignores_local) if intra_process else None
+        self.intra_process = IntraProcess(RclpyForms, dds_ignores_local=dds_ignores_local,
+                                          outside_after_local=outside_after_local) if intra_process else None
         self._shut_down = False
         self._loop_tasks: list[Task] = []
         self._loop_tasks_lock = threading.Lock()
@@ -201,9 +204,15 @@ class LoopExecutor(Executor):
                 return
             if not context.ok():
                 raise ExternalShutdownException()
-            self._dispatch(entities, wait_set, with_events)
-            if self.intra_process is not None:
-                self.intra_process.run(self._run_local)
+            if self.intra_process is None:
+                self._dispatch(entities, wait_set, with_events)
+            else:
+                self.intra_process.begin_wake()
+                try:
+                    self._dispatch(entities, wait_set, with_events)
+                    self.intra_process.run(self._run_local)
+                finally:
+                    self.intra_process.end_wake()
             self._run_tasks()
         except Exception as error:
             if isinstance(error, ExternalShutdownException) or context.ok():

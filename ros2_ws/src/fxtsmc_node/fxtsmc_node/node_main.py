@@ -46,14 +46,16 @@ def executor_choice() -> str:
     return choice
 
 
-def make_executor(intra_process: bool = False, dds_ignores_local: bool = False):
+def make_executor(intra_process: bool = False, dds_ignores_local: bool = False,
+                  outside_after_local: bool = False):
     """The executor the nodes spin: LoopExecutor (delivering the messages of the nodes it spins
     to each other in-process with `intra_process`: fxtsmc_node.intra_process), or the one
     FXTSMC_EXECUTOR names."""
     choice = executor_choice()
     if choice != "loop":
         return EXECUTORS[choice]()
-    return LoopExecutor(intra_process=intra_process, dds_ignores_local=dds_ignores_local)
+    return LoopExecutor(intra_process=intra_process, dds_ignores_local=dds_ignores_local,
+                        outside_after_local=outside_after_local)
 
 
 class StopRequest:
@@ -127,6 +129,7 @@ def spin_nodes(node_classes, args=None) -> None:
         raise SystemExit(EXIT_BAD_PARAMETER) from None
     try:  # nodes composed in one process take each other's messages in-process, unless switched off
         intra_process = len(node_classes) > 1 and local_delivery.enabled() and executor_choice() == "loop"
+        outside_after_local = local_delivery.outside_after_local()
     except ValueError as error:
         print(f"{names[0]}: {error}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER) from None
@@ -140,7 +143,7 @@ def spin_nodes(node_classes, args=None) -> None:
     nodes = []
     refused = None
     try:
-        executor = make_executor(intra_process, dds_ignores_local)
+        executor = make_executor(intra_process, dds_ignores_local, outside_after_local)
         with getattr(executor, "creating_nodes", contextlib.nullcontext)():
             for node_class in node_classes:
                 nodes.append(node_class())
