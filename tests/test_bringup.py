@@ -285,13 +285,16 @@ def test_replaying_the_bag_reproduces_the_joint_state_stream(paper68_run, tmp_pa
         # default history): a listener starved for 5 ms on a loaded machine then misses what it
         # had not acknowledged (message 7 019 of 10 001, once). As rosbag2 allows, the history is
         # overridden to hold the whole bag, transient local: every message stays for the listener
-        # (the durability, unlike the history, is what the listener sees offered).
+        # (the durability, unlike the history, is what the listener sees offered). The player then
+        # waits for the listener to acknowledge them all (once, under a busy process on both cores,
+        # 3 622 were not acknowledged 1 s after the last one was sent, and went with the player).
         overrides = tmp_path / "qos_overrides.yaml"
         overrides.write_text(f"/joint_states: {{history: keep_last, depth: {len(recorded)}, "
                              f"durability: transient_local}}\n")
         play = subprocess.run([sys.executable, "-m", "fxtsmc_bag", "play", str(bag), "--topics", "/joint_states",
                                "--rate", "2", "--wait-for-subscribers", "30", "--qos-profile-overrides-path",
-                               str(overrides)], env=env, capture_output=True, text=True, timeout=300)
+                               str(overrides), "--wait-for-all-acked", "120000"], env=env, capture_output=True,
+                              text=True, timeout=300)
         assert play.returncode == 0, play.stderr
         out, err = listener.communicate(timeout=150)
     finally:

@@ -281,7 +281,7 @@ def test_a_reader_that_goes_away_is_no_traceback():
 
 @pytest.mark.parametrize("option, value", [("--rate", "nan"), ("--rate", "inf"), ("--start-offset", "nan"),
                                            ("--start-offset", "-1"), ("--delay", "-1"), ("--clock", "-5"),
-                                           ("--wait-for-subscribers", "nan")])
+                                           ("--wait-for-subscribers", "nan"), ("--wait-for-all-acked", "-1")])
 def test_bag_play_refuses_bad_numbers(option, value, tmp_path, ros_env):
     # Before: --rate nan played forever, --start-offset nan was a traceback, the rest were taken.
     bag = small_bag(tmp_path / "bag")

@@ -1,8 +1,9 @@
 """The wheel-only `ros2` (fxtsmc_ros2cli) prints what Jazzy's ros2cli prints: the session
 of tests/ros2cli_jazzy.py (every verb it offers, against tests/ros2cli_demo_node.py and the
-controller), replayed in order against the same nodes, each command's stdout, stderr and exit
-code equal to those Jazzy's ros2cli gave (tests/data/ros2cli_jazzy.yaml, recorded with the
-command its header names). Real processes over real DDS."""
+controller), replayed in order against the same nodes (the steps between two that change a
+node or list the graph only read, and run together: `batches`), each command's stdout, stderr
+and exit code equal to those Jazzy's ros2cli gave (tests/data/ros2cli_jazzy.yaml, recorded with
+the command its header names). Real processes over real DDS."""
 
 from __future__ import annotations
 

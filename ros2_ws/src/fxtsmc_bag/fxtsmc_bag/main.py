@@ -96,7 +96,9 @@ def _play(args) -> int | str:
                           clock_hz=(DEFAULT_CLOCK_HZ if args.clock == -1 else args.clock or 0.0),
                           start_offset_s=args.start_offset, delay_s=args.delay,
                           wait_for_subscribers_s=args.wait_for_subscribers,
-                          qos_overrides=_qos_overrides(args.qos_profile_overrides_path))
+                          qos_overrides=_qos_overrides(args.qos_profile_overrides_path),
+                          **({} if args.wait_for_all_acked is None
+                             else {"wait_for_all_acked_ms": args.wait_for_all_acked}))
     return play(open_bag(args.bag_path), options)
 
 
@@ -167,6 +169,10 @@ def add_command(commands) -> None:
                       help="(fxtsmc extension) Before the delay, wait up to S seconds until "
                            "every played topic has a matched subscription, then 0.5 s for the "
                            "subscriptions to match back.")
+    play.add_argument("--wait-for-all-acked", type=_not_negative_int, metavar="MS",
+                      help="After the last message, wait up to MS milliseconds per reliable topic until its "
+                           "subscribers have acknowledged everything; 0: until they have (1000 here unless "
+                           "given; rosbag2 does not wait unless given).")
     play.add_argument("--qos-profile-overrides-path", metavar="FILE",
                       help="Path to a yaml file defining overrides of the QoS profile for specific topics.")
     play.set_defaults(handler=_guarded(_play))

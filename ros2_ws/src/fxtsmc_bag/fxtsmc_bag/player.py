@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable, Iterator
-import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import rclpy
 from rclpy.duration import Duration
@@ -24,7 +23,8 @@ from fxtsmc_bag import layout, ros
 from fxtsmc_bag.storage import Bag, BagError, BagMessage
 
 DEFAULT_CLOCK_HZ = 40.0  # rosbag2's --clock without a value
-ACK_TIMEOUT_S = 1.0  # at the end, wait this long at most for reliable subscribers' acks
+WAIT_FOR_ALL_ACKED_MS = 1000  # at the end, per publisher, unless told (rosbag2's default: no wait)
+ACK_POLL_S = 0.1  # a wait for acks looks at the stop request this often
 MATCH_SETTLE_S = 0.5  # after --wait-for-subscribers sees them: the subscribers' side of the match
 _NS = 1_000_000_000
 
@@ -38,7 +38,8 @@ class PlayOptions:
     start_offset_s: float = 0.0
     delay_s: float = 0.0
     wait_for_subscribers_s: float = 0.0  # fxtsmc extension: wait until every topic has one
-    qos_overrides: dict = dataclasses.field(default_factory=dict)  # topic -> QoS profile (metadata v9 form)
+    qos_overrides: dict = field(default_factory=dict)  # topic -> QoS profile (metadata v9 form)
+    wait_for_all_acked_ms: int = WAIT_FOR_ALL_ACKED_MS  # per reliable publisher at the end; 0: until acked
 
 
 def scheduled(messages: Iterable[BagMessage], *, first_ns: int, start_offset_s: float,
@@ -87,18 +88,24 @@ def play(bag: Bag, options: PlayOptions) -> int:
             node.get_logger().info(f"Played {sent} messages")
             if not options.loop or sent == 0:
                 break
-        _wait_for_acks(publishers, ACK_TIMEOUT_S)
+        _wait_for_acks(publishers, options.wait_for_all_acked_ms, stop)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
 
-def _wait_for_acks(publishers: dict, timeout_s: float) -> None:
-    """Give reliable subscribers the last messages before the publishers go away."""
-    deadline = time.monotonic() + timeout_s
+def _wait_for_acks(publishers: dict, timeout_ms: int, stop) -> None:
+    """Give reliable subscribers the last messages before the publishers go away (rosbag2's
+    --wait-for-all-acked): up to `timeout_ms` per publisher, 0 until every one is acknowledged;
+    a stop request ends the wait."""
     for publisher in publishers.values():
-        publisher.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+        deadline = None if timeout_ms == 0 else time.monotonic() + timeout_ms / 1000.0
+        while not stop.is_set():
+            left = ACK_POLL_S if deadline is None else min(ACK_POLL_S, deadline - time.monotonic())
+            if publisher.wait_for_all_acked(Duration(seconds=max(0.0, left))) or \
+                    (deadline is not None and time.monotonic() >= deadline):
+                break
 
 
 def _wait_for_subscribers(publishers: dict, timeout_s: float, stop) -> None:
