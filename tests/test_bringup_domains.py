@@ -59,9 +59,13 @@ def in_process(scenario: str, env) -> dict:
     return json.loads(done.stdout)
 
 
+OCCUPYING_S = 30.0  # sim time of the graph that holds the domain: it must outlive the second's start-up
+# (once, under a busy process on both cores, that took 7.5 s, and a 4 s run had ended before it)
+
+
 def test_a_bringup_refuses_a_domain_where_a_graph_runs(probe, ros_env):
     node, executor = probe
-    first = short_bringup(ros_env, "paper68", 4.0)
+    first = short_bringup(ros_env, "paper68", OCCUPYING_S)
     try:
         assert spin_until(executor, lambda: node.count_publishers("/fxtsmc_controller/diagnostics") > 0,
                           DEADLINE_S)
@@ -71,7 +75,7 @@ def test_a_bringup_refuses_a_domain_where_a_graph_runs(probe, ros_env):
         assert "--domain auto" in err
         code, result, err = finish(first)
         assert code == 0, err
-        assert result["steps"] == 4000  # its own plant's, answered once each
+        assert result["steps"] == round(OCCUPYING_S * 1000)  # its own plant's, answered once each
     finally:
         first.kill()
 
