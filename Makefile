@@ -18,11 +18,12 @@ JS_DEPS := tests/js/node_modules/.package-lock.json
 ENV := source ./env.sh &&
 
 .PHONY: demo test test-fast bench build docs clean view-screenshots browser browser-where-possible
-# The suite runs in TEST_WORKERS pytest-xdist processes (2: this machine's cores), a file per
-# worker at a time (--dist loadfile: a module's shared run is made once), the longest files first
-# (tests/conftest.py); each worker takes ROS domains of its own (tests/helpers/domains.py).
-# TEST_WORKERS=0 runs it in one process (docs/testing.md).
-TEST_WORKERS ?= 2
+# The suite runs in TEST_WORKERS pytest-xdist processes, a file per worker at a time (--dist
+# loadfile: a module's shared run is made once), the longest files first (tests/conftest.py); each
+# worker takes ROS domains of its own (tests/helpers/domains.py). TEST_WORKERS=0 (the default)
+# runs it in one process: with two workers on two cores a free-running graph test was still seen
+# to fail (docs/testing.md), and a flake is a bug to fix, not a run to repeat.
+TEST_WORKERS ?= 0
 PYTEST_PARALLEL = $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
 
 # The paper scenario through the ROS graph (lockstep), recorded to bags/, reported from the bag.
