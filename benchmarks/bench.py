@@ -567,15 +567,25 @@ def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
         lockstep[switching] = _lockstep_reference(env, workdir, switching)
     keys = ("real_time_factor", "late_ticks", "max_tick_lateness_s", "late_commands", "watchdog_trips")
     runs, floors = {name: [] for name in FREE_RUNS}, []
+    stopped = {name: [] for name in FREE_RUNS}  # the runs the protective stop ended: its line
     names = list(FREE_RUNS)
     for k in range(FREE_ROUNDS):
         floors.append(_tick_floor())
         for name in names[k % len(names):] + names[:k % len(names)]:
             separate, factor, switching = FREE_RUNS[name]
             bag_dir = workdir / f"free-{name.replace(' ', '_')}-{k}"
-            run = run_bringup_command(bringup_argv("paper68", CONTROL_RATE_HZ, 10000.0, FREE_S, bag_dir, separate,
-                                                   real_time_factor=factor, switching=switching), env)
-            shutil.rmtree(bag_dir, ignore_errors=True)
+            try:
+                argv = bringup_argv("paper68", CONTROL_RATE_HZ, 10000.0, FREE_S, bag_dir, separate,
+                                    real_time_factor=factor, switching=switching)
+                run = run_bringup_command(argv, env)
+            except RuntimeError as error:  # a run the protective stop ended (exit 4) is an outcome, kept
+                if " exited with 4:" not in str(error):
+                    raise
+                stopped[name].append(str(error).splitlines()[-1])
+                print(f"    round {k + 1}/{FREE_ROUNDS} {name:14s} {stopped[name][-1]}", flush=True)
+                continue
+            finally:
+                shutil.rmtree(bag_dir, ignore_errors=True)
             run.pop("startup_phases", None)
             runs[name].append(run)
             if name == "composed x1":
@@ -591,6 +601,9 @@ def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
                "tick_floor": {"median": {key: statistics.median(f[key] for f in floors) for key in floors[0]},
                               "rounds": floors}, "runs": {}}
     for name, rows in runs.items():
+        if not rows:
+            section["runs"][name] = {"median": None, "runs": [], "stopped": stopped[name]}
+            continue
         median = {key: statistics.median(row[key] for row in rows) for key in keys}
         median["command_latency_s"] = {q: statistics.median(row["command_latency_s"][q] for row in rows)
                                        for q in ("p50", "p99", "p999", "max")}
@@ -600,7 +613,7 @@ def _free_section(env: dict, workdir: Path, lockstep: dict) -> dict:
         median["settling_time_s"] = None if None in settling else statistics.median(settling)
         reference = lockstep[FREE_RUNS[name][2]]["rmse_position_rad"]
         median["rmse_ratio"] = max(f / l for f, l in zip(median["rmse_position_rad"], reference))
-        section["runs"][name] = {"median": median, "runs": rows}
+        section["runs"][name] = {"median": median, "runs": rows, "stopped": stopped[name]}
     return section
 
 
@@ -617,8 +630,12 @@ def _print_free(section: dict) -> None:
     for name, run in section["runs"].items():
         m = run["median"]
         lockstep = section["lockstep"][FREE_RUNS[name][2]]
+        stopped = run.get("stopped", [])
+        print(f"  {name}:" + (f" ended by the protective stop in {len(stopped)} of {len(stopped) + len(run['runs'])} "
+                              f"rounds ({'; '.join(stopped)}); the medians of the others" if stopped else ""))
+        if m is None:
+            continue
         latency = {q: v * 1e3 for q, v in m["command_latency_s"].items()}
-        print(f"  {name}:")
         print(f"    real-time factor {m['real_time_factor']:.4f} of {FREE_RUNS[name][1]:g} (target ≥ "
               f"{t['real_time_factor']} of it: {_target(m['real_time_factor'] >= t['real_time_factor'] * FREE_RUNS[name][1], 'short')})")
         print(f"    late ticks {m['late_ticks']:.3%} (target ≤ {t['late_ticks']:.1%}: "

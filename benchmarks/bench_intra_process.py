@@ -1,14 +1,19 @@
 """(l) Intra-process delivery in the composed graph (issue 34; fxtsmc_node.intra_process): the
 lockstep graph of paper68 (the three nodes composed, `fxtsmc bringup`'s default) with
-FXTSMC_INTRA_PROCESS on (the outside copies written after the wake's local work, the default;
-and at each publish, FXTSMC_INTRA_OUTSIDE_WRITES=at_publish) and off, against the in-process loop of the same rates measured in the
-same rounds: control 1 kHz with physics 1 kHz unrecorded and recorded, and physics 10 kHz
-unrecorded (INTRA_S of sim time each); then free-running at real time, 1 kHz / 10 kHz, FREE_S
-recorded, the paper's law as printed (explicit): late ticks, late commands, command latency
-p50/p99, watchdog trips, and the position RMSE against the lockstep run's, beside the machine's
-own 1 kHz floor (`tick_floor`: an empty Python loop sleeping to 1 kHz deadlines) measured in the
-same rounds. INTRA_ROUNDS interleaved rounds (the order of the switches rotated each round), medians. Run:
-`FXTSMC_BENCH_ONLY=intra python benchmarks/bench.py` (also part of `make bench`).
+FXTSMC_INTRA_PROCESS on (the defaults: the outside copies written after the wake's local work,
+the plant's states answered inside its callback), on with the outside copies written at each publish
+(FXTSMC_INTRA_OUTSIDE_WRITES=at_publish), and off, against the in-process loop of the same rates
+measured in the same rounds: control 1 kHz with physics 1 kHz unrecorded and recorded, and
+physics 10 kHz unrecorded (INTRA_S of sim time each); then free-running at real time, 1 kHz /
+10 kHz, FREE_S recorded, the paper's law as printed (explicit), with those switches and two levers
+of the free run alone (FREE_ONLY: the answers after the plant's callback,
+FXTSMC_INTRA_ANSWERS=after_callback; start-up's objects frozen out of the garbage collector,
+FXTSMC_GC=freeze): late ticks,
+late commands, command latency p50/p99, watchdog trips, and the position RMSE against the
+lockstep run's, beside the machine's own 1 kHz floor (`tick_floor`: an empty Python loop sleeping
+to 1 kHz deadlines) measured in the same rounds. INTRA_ROUNDS interleaved rounds (the order of the
+switches rotated each round), medians. Run: `FXTSMC_BENCH_ONLY=intra python benchmarks/bench.py`
+(also part of `make bench`).
 """
 
 from __future__ import annotations
@@ -23,11 +28,16 @@ from pathlib import Path
 INTRA_S = float(os.environ.get("FXTSMC_BENCH_INTRA_S", "10"))
 FREE_S = float(os.environ.get("FXTSMC_BENCH_INTRA_FREE_S", "20"))
 INTRA_ROUNDS = int(os.environ.get("FXTSMC_BENCH_INTRA_ROUNDS", "3"))
+ON = {"FXTSMC_INTRA_PROCESS": "on", "FXTSMC_INTRA_OUTSIDE_WRITES": "after_local", "FXTSMC_INTRA_ANSWERS": "in_callback",
+      "FXTSMC_GC": "default"}  # the defaults, spelled out
 SWITCHES = {  # name: the composed process's environment
-    "on": {"FXTSMC_INTRA_PROCESS": "on", "FXTSMC_INTRA_OUTSIDE_WRITES": "after_local"},
-    "on, writes at publish": {"FXTSMC_INTRA_PROCESS": "on", "FXTSMC_INTRA_OUTSIDE_WRITES": "at_publish"},
-    "off": {"FXTSMC_INTRA_PROCESS": "off"},
+    "on": ON,
+    "on, writes at publish": dict(ON, FXTSMC_INTRA_OUTSIDE_WRITES="at_publish"),
+    "on, answers after the callback": dict(ON, FXTSMC_INTRA_ANSWERS="after_callback"),
+    "on, gc frozen": dict(ON, FXTSMC_GC="freeze"),
+    "off": dict(ON, FXTSMC_INTRA_PROCESS="off"),
 }
+FREE_ONLY = ("on, answers after the callback", "on, gc frozen")  # levers of the free run only
 LOCKSTEP_RUNS = {  # name: (physics rate, recorded)
     "1k/1k": (1000.0, False),
     "1k/1k rec": (1000.0, True),
@@ -83,7 +93,7 @@ def measure_intra_process(env: dict, tick_floor) -> dict:
             switches = names[k % len(names):] + names[:k % len(names)]
             for name, (physics_rate_hz, recorded) in LOCKSTEP_RUNS.items():
                 rows["in-process"][name].append({"us_per_step": _in_process_us_per_step(physics_rate_hz)})
-                for switch in switches:
+                for switch in (switch for switch in switches if switch not in FREE_ONLY):
                     domain = domain % 100 + 1  # a domain per run, in turn: a graph shutting down is never heard
                     rows[switch][name].append(_graph(switch, dict(env, ROS_DOMAIN_ID=str(domain)), workdir,
                                                      physics_rate_hz=physics_rate_hz, recorded=recorded))
@@ -117,7 +127,7 @@ def print_intra_process(section: dict) -> None:
     for name in LOCKSTEP_RUNS:
         loop_us = m["in-process"][name]["us_per_step"]
         cells = []
-        for switch in SWITCHES:
+        for switch in (switch for switch in SWITCHES if switch not in FREE_ONLY):
             run = m[switch][name]
             if "us_per_step" not in run:
                 cells.append(f"intra {switch}: failed {run['failed']}")
@@ -125,7 +135,7 @@ def print_intra_process(section: dict) -> None:
             cells.append(f"intra {switch} {1e6 / run['us_per_step']:6.0f} steps/s ({run['us_per_step']:5.0f} µs, "
                          f"x{loop_us / run['us_per_step']:.3f})")
         print(f"  {name:9s} in-process {1e6 / loop_us:6.0f} steps/s ({loop_us:5.1f} µs)   " + "   ".join(cells))
-    step_10k = {switch: m[switch]["1k/10k"].get("us_per_step") for switch in SWITCHES}
+    step_10k = {switch: m[switch]["1k/10k"].get("us_per_step") for switch in SWITCHES if switch not in FREE_ONLY}
     limit = m["in-process"]["1k/10k"]["us_per_step"] + 100.0
     print("  physics 10 kHz: graph step " + ", ".join(f"{us:.0f} µs (intra {switch})" for switch, us in step_10k.items())
           + f"; target <= in-process step + 100 µs = {limit:.0f} µs")

@@ -5,6 +5,7 @@ test_graph_lockstep.py, test_node_parameters.py and test_live_tuning.py)."""
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 import pytest
@@ -96,3 +97,85 @@ def test_the_status_reads_back_exactly_through_its_strings():
         "fxtsmc_plant", 0, "", status_values(mode="lockstep", t=1.0, running=True, real_time_factor_set=1.0,
                                              real_time_factor_now=1.0, bad_commands=0, pace_resets=0,
                                              watchdog_tripped=False, free=None)[2], 0), "fxtsmc_plant")) == {}
+
+
+
+class _Publisher:
+    """A node publisher as PlantLoop uses one: each publish runs `on_publish`."""
+
+    def __init__(self, on_publish=lambda message: None) -> None:
+        self.on_publish = on_publish
+
+    def publish(self, message) -> None:
+        self.on_publish(message)
+
+
+class _QuietLogger:
+    def warning(self, *_, **__) -> None: ...
+
+    info = warning
+
+
+@pytest.mark.parametrize("answered_at_once", [True, False])
+def test_a_late_tick_has_each_owed_state_answered_before_the_next_when_a_controller_answers_at_once(
+        answered_at_once, monkeypatch):
+    """A tick five periods late: the plant owes six states at once. A controller of its process
+    that answers each as it is published (answer_published) has every answer held from the next
+    physics step on, none late. Answered after the tick (a depth-1 reader then holds the newest
+    state only), the first answer is held all through the catch-up, and the five owed states
+    before the newest are never answered: five late commands."""
+    from fxtsmc_msgs_py import wire
+    from fxtsmc_sim import plant_loop
+    from fxtsmc_sim.plant import PyBulletPlant
+    from fxtsmc_sim.plant_loop import FreeRunningPacing, PlantLoop
+    from fxtsmc_sim.scenarios import get_scenario
+
+    wall = types.SimpleNamespace(now_s=100.0)  # the loop's wall clock, set by the test
+    monkeypatch.setattr(plant_loop, "time", types.SimpleNamespace(monotonic=lambda: wall.now_s))
+    scenario = get_scenario("paper68")  # the 3-joint arm
+    stamps, owed = [], []  # the states' stamps in publication order; those not answered yet
+    effort_published = []  # the effort each state went out with
+
+    def answer(stamp):  # the answer to the k-th state published: τ = k (k from 1)
+        pacing.on_command(wire.command_bytes(np.full(3, float(stamps.index(stamp) + 1)), stamp))
+
+    def answer_each():
+        while owed:
+            answer(owed.pop(0))
+
+    def answer_newest():  # what a depth-1 keep-last reader has after the tick: the newest state
+        if owed:
+            answer(owed[-1])
+            owed.clear()
+
+    def state_published(raw):
+        stamps.append(fx.time_to_ns(plant.time))
+        owed.append(stamps[-1])
+        effort_published.append(plant.applied_torque.copy())
+
+    with PyBulletPlant.of_robot(scenario.robot, 10_000.0) as plant:
+        plant.reset(scenario.q0, scenario.q_dot0)
+        publishers = {"state": _Publisher(state_published), **{
+            name: _Publisher() for name in ("clock", "perturbation", "tf")}}
+        loop = PlantLoop(plant, scenario, substeps=10, tick_steps=10, duration_s=math.inf, perturbation_on=False,
+                         command_delay_steps=0, publishers=publishers, logger=_QuietLogger())
+        pacing = FreeRunningPacing(loop, real_time_factor=1.0, watchdog_timeout_s=10.0, on_stop=lambda: None,
+                                   create_timer=lambda period_s, callback: None,
+                                   answer_published=answer_each if answered_at_once else lambda: None)
+        pacing.start()
+        answer_newest()  # the first state's answer, in time
+        wall.now_s = pacing.pace.due_at_s(60) + 1e-6  # steps 10 to 60 due: six states owed
+        pacing.on_tick()
+        answer_newest()  # after the tick
+        figures = pacing.figures.figures()
+    assert figures["states"] == 7 and len(effort_published) == 7
+    if answered_at_once:
+        assert figures["commands_applied"] == 7 and figures["late_commands"] == 0.0
+        for k in range(1, 7):  # each state went out with the answer to the one before it
+            np.testing.assert_array_equal(effort_published[k], np.full(3, float(k)))
+        assert figures["command_delay_steps"] == {"0": 7}
+    else:
+        assert figures["late_commands"] == pytest.approx(5 / 6)
+        assert figures["commands_applied"] == 2  # the first state's answer, and then the newest's
+        for k in range(1, 7):  # the first answer held all through the catch-up
+            np.testing.assert_array_equal(effort_published[k], np.full(3, 1.0))

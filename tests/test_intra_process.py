@@ -221,7 +221,8 @@ def test_a_composed_bringup_records_the_same_bytes_with_it_on_and_off(ros_env, t
 
 
 @pytest.mark.parametrize("switch, value, choices", [("FXTSMC_INTRA_PROCESS", "yes", "on, off"), (
-    "FXTSMC_INTRA_OUTSIDE_WRITES", "later", "after_local, at_publish")])
+    "FXTSMC_INTRA_OUTSIDE_WRITES", "later", "after_local, at_publish"), (
+    "FXTSMC_INTRA_ANSWERS", "never", "in_callback, after_callback"), ("FXTSMC_GC", "off", "default, freeze")])
 def test_a_bad_switch_is_one_line_and_exit_2(ros_env, switch, value, choices):
     done = subprocess.run([sys.executable, "-m", "fxtsmc_bringup.graph"], env={**ros_env, switch: value},
                           capture_output=True, text=True, timeout=120)

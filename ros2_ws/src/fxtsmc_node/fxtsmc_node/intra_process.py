@@ -35,6 +35,12 @@ were published, so that the plant's state, the controller's answer and the plant
 come before the DDS writes of all three; or at each publish ("at_publish", as before). A publish
 outside a wake (node creation, a task, shutdown) is written at once.
 
+Answers within a callback (ANSWER_SWITCH): a callback may ask the executor to run the local
+deliveries held so far before it goes on (`LoopExecutor.answer_local`), so that what its
+publication starts in the other nodes (the controller's answer to a state, and the plant's use of
+it) happens before its next publication; "after_callback" keeps them for after the callback, as
+every other delivery.
+
 No rclpy import: the executor passes its nodes' publishers and subscriptions, and `forms`
 (loop_executor.RclpyForms) says what rclpy knows of them.
 """
@@ -50,6 +56,8 @@ SWITCH = "FXTSMC_INTRA_PROCESS"  # "off": every message over DDS, as between pro
 CHOICES = ("on", "off")
 OUTSIDE_SWITCH = "FXTSMC_INTRA_OUTSIDE_WRITES"  # when the outside copies are written (module docstring)
 OUTSIDE_CHOICES = ("after_local", "at_publish")
+ANSWER_SWITCH = "FXTSMC_INTRA_ANSWERS"  # whether a callback may have its publications answered in it
+ANSWER_CHOICES = ("in_callback", "after_callback")
 COPIES_KEPT = 64  # per local subscription and publisher: the DDS copies awaited, newest
 BUDGET_S = 0.002  # wall: the longest run of local deliveries before the executor looks at DDS again
 
@@ -71,6 +79,13 @@ def outside_after_local() -> bool:
     """Whether the outside copies wait for the wake's local work (the default); ValueError for
     another value."""
     return _choice(OUTSIDE_SWITCH, OUTSIDE_CHOICES) == "after_local"
+
+
+def answers_in_callback() -> bool:
+    """Whether a callback may run the local deliveries its publications start before it goes on
+    (`IntraProcess.run` called from inside it: the free-running plant's catch-up, each state it
+    owes answered before it computes the next; the default); ValueError for another value."""
+    return _choice(ANSWER_SWITCH, ANSWER_CHOICES) == "in_callback"
 
 
 class _Target:

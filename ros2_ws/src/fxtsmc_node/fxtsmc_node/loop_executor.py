@@ -22,7 +22,8 @@ publishes reaches the subscriptions of its other nodes in the same wake, after t
 published it; its DDS copy never comes (`dds_ignores_local`: the participant matches no local
 endpoints) or is dropped when those subscriptions take it. With `outside_after_local` the
 wake's DDS writes wait until its local deliveries are done. While local deliveries are pending
-the next wait only polls.
+the next wait only polls. With `answers_in_callback`, a callback may run them from inside
+itself (`answer_local`).
 
 Single-threaded: callback groups are not consulted (every callback runs alone anyway), and a
 callback that is a coroutine function is refused with TypeError (none of the suite's is).
@@ -130,10 +131,11 @@ class LoopExecutor(Executor):
 
     def __init__(self, *, context=None, drain: bool = False, batch_period_s: float = 0.0,
                  intra_process: bool = False, dds_ignores_local: bool = False,
-                 outside_after_local: bool = False) -> None:
+                 outside_after_local: bool = False, answers_in_callback: bool = False) -> None:
         super().__init__(context=context)
         self.intra_process = IntraProcess(RclpyForms, dds_ignores_local=dds_ignores_local,
                                           outside_after_local=outside_after_local) if intra_process else None
+        self._answers_in_callback = answers_in_callback and intra_process
         self._shut_down = False
         self._loop_tasks: list[Task] = []
         self._loop_tasks_lock = threading.Lock()
@@ -261,6 +263,15 @@ class LoopExecutor(Executor):
                     continue
         for waitable in waitables:
             _run_to_completion(waitable.execute(waitable.take_data()))
+
+    def answer_local(self) -> None:
+        """From inside a callback: the local deliveries held now, run before it goes on (what
+        its publications start in the other nodes of the process: the free-running plant's owed
+        states each answered before the next is computed), when the executor delivers in-process
+        and `answers_in_callback`; otherwise nothing (they run after the callback, as always). A
+        callback that calls it must be ready to be called back from inside it."""
+        if self._answers_in_callback:
+            self.intra_process.run(self._run_local)
 
     def _run_subscription(self, sub) -> None:
         while True:

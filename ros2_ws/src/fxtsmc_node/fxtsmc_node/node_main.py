@@ -14,6 +14,7 @@ lost loop messages in our lockstep run and is not offered: docs/performance.md.)
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import signal
 import sys
@@ -36,6 +37,8 @@ DEFAULT_EXECUTOR = "loop"
 SPIN_TIMEOUT_S = 0.1  # wall; how often the loop looks at rclpy.ok() when nothing happens
 EXIT_BAD_PARAMETER = 2  # a parameter refused at start-up (as a command-line usage error)
 FLUSH_TIMEOUT_S = 2.0  # wall; at stop, the longest wait for subscribers to acknowledge (a dead one)
+GC_SWITCH = "FXTSMC_GC"  # "freeze": what start-up made is kept out of the collector's passes
+GC_CHOICES = ("default", "freeze")  # freeze moved no figure consistently (docs/benchmark.md (l))
 
 
 def executor_choice() -> str:
@@ -46,8 +49,17 @@ def executor_choice() -> str:
     return choice
 
 
+def gc_freezes() -> bool:
+    """Whether the objects alive once the nodes are created are frozen (gc.freeze: the cyclic
+    collector no longer walks them; not the default); ValueError for another value of GC_SWITCH."""
+    choice = os.environ.get(GC_SWITCH, GC_CHOICES[0])
+    if choice not in GC_CHOICES:
+        raise ValueError(f"{GC_SWITCH}: expected one of {', '.join(GC_CHOICES)}, got {choice!r}")
+    return choice == "freeze"
+
+
 def make_executor(intra_process: bool = False, dds_ignores_local: bool = False,
-                  outside_after_local: bool = False):
+                  outside_after_local: bool = False, answers_in_callback: bool = False):
     """The executor the nodes spin: LoopExecutor (delivering the messages of the nodes it spins
     to each other in-process with `intra_process`: fxtsmc_node.intra_process), or the one
     FXTSMC_EXECUTOR names."""
@@ -55,7 +67,7 @@ def make_executor(intra_process: bool = False, dds_ignores_local: bool = False,
     if choice != "loop":
         return EXECUTORS[choice]()
     return LoopExecutor(intra_process=intra_process, dds_ignores_local=dds_ignores_local,
-                        outside_after_local=outside_after_local)
+                        outside_after_local=outside_after_local, answers_in_callback=answers_in_callback)
 
 
 class StopRequest:
@@ -130,6 +142,8 @@ def spin_nodes(node_classes, args=None) -> None:
     try:  # nodes composed in one process take each other's messages in-process, unless switched off
         intra_process = len(node_classes) > 1 and local_delivery.enabled() and executor_choice() == "loop"
         outside_after_local = local_delivery.outside_after_local()
+        answers_in_callback = local_delivery.answers_in_callback()
+        freeze = gc_freezes()
     except ValueError as error:
         print(f"{names[0]}: {error}", file=sys.stderr)
         raise SystemExit(EXIT_BAD_PARAMETER) from None
@@ -143,12 +157,15 @@ def spin_nodes(node_classes, args=None) -> None:
     nodes = []
     refused = None
     try:
-        executor = make_executor(intra_process, dds_ignores_local, outside_after_local)
+        executor = make_executor(intra_process, dds_ignores_local, outside_after_local, answers_in_callback)
         with getattr(executor, "creating_nodes", contextlib.nullcontext)():
             for node_class in node_classes:
                 nodes.append(node_class())
         for node in nodes:
             executor.add_node(node)
+        if freeze:
+            gc.collect()
+            gc.freeze()
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (ParameterError, ParameterException) as error:

@@ -206,13 +206,23 @@ class FreeRunningPacing:
     catches up in whole steps) and each state is published as its time comes. The newest command is
     held from the step due when it arrived; the answer to the newest state then has the rest of its
     period computed at once; a command answering an older state, or one published longer ago than
-    the watchdog timeout, is never applied; the torque is zeroed when no command came for that long."""
+    the watchdog timeout, is never applied; the torque is zeroed when no command came for that long.
+    `answer_published()`, called as each state is published by `advance` (right after
+    /joint_states, before the tick's /clock, /perturbation and /tf), lets a controller of this
+    process answer it at once (fxtsmc_node's LoopExecutor.answer_local): a late tick's owed states
+    are then each answered, and the answer held, before the next is computed. A command that comes
+    in there is judged and held without advancing again; the rest of its period is computed once
+    the state's messages are out."""
 
     mode = "free"
 
     def __init__(self, loop: PlantLoop, *, real_time_factor: float, watchdog_timeout_s: float,
-                 create_timer: Callable[[float, Callable[[], None]], object], on_stop: Callable[[], None]) -> None:
+                 create_timer: Callable[[float, Callable[[], None]], object], on_stop: Callable[[], None],
+                 answer_published: Callable[[], None] = lambda: None) -> None:
         self.loop, self.real_time_factor = loop, real_time_factor
+        self._answer_published = answer_published
+        self._advancing = False  # inside advance: a command answered there does not advance again
+        self._held_ns: int | None = None  # the stamp the command held last answers
         self._create_timer, self._on_stop = create_timer, on_stop
         self.physics_rate_hz = 1.0 / loop.plant.time_step
         self.pace: RealTimePace | None = None  # from the start on
@@ -238,8 +248,15 @@ class FreeRunningPacing:
         """Every handshake period: nothing (the tick timer paces the run)."""
 
     def _published(self, t_ns: int, step: int, wall_s: float) -> None:
+        """A state is out: its figures; in advance, the command held from it on, then the answer of
+        this process's controller (answer_published)."""
         if self.pace is not None:
             self.figures.state_published(t_ns, step, wall_s, self.pace.due_at_s(step))
+        if self._advancing:
+            if self.pending_command is not None:
+                (tau, answers_ns), self.pending_command = self.pending_command, None
+                self.hold(tau, answers_ns)
+            self._answer_published()
 
     def watchdog_tripped(self, now: float) -> bool:
         return self.pace is not None and now - self.last_command_at > self.figures.watchdog_timeout_s
@@ -262,17 +279,20 @@ class FreeRunningPacing:
                 f"{MAX_BEHIND_S:g} s behind real time x {self.real_time_factor:g}: the pace re-anchored at "
                 f"t = {plant.time:.3f} s ({self.pace_resets} times so far)", throttle_duration_sec=WARN_PERIOD_S)
         due = self.pace.due_steps(now)
-        while not loop.done:
-            next_state = loop.published_step + loop.substeps
-            while plant.step_count < min(due, next_state):
-                loop.step()
-            if due < next_state:
-                break
-            loop.done = loop.at_horizon()
-            loop.publish_state()  # computed now, or ahead by on_command
-            if self.pending_command is not None:
-                (tau, answers_ns), self.pending_command = self.pending_command, None
-                self.hold(tau, answers_ns)
+        self._advancing = True
+        try:
+            while not loop.done:
+                next_state = loop.published_step + loop.substeps
+                while plant.step_count < min(due, next_state):
+                    loop.step()
+                if due < next_state:
+                    break
+                loop.done = loop.at_horizon()
+                loop.publish_state()  # computed now, or ahead; answered in it, maybe (_published)
+                if self._held_ns == loop.waiting_ns:
+                    self._period_ahead()
+        finally:
+            self._advancing = False
         if loop.done:
             self.tick_timer.cancel()
             self._on_stop()
@@ -281,8 +301,15 @@ class FreeRunningPacing:
     def hold(self, tau: np.ndarray, answers_ns: int | None) -> None:
         """τ held from the next physics step computed."""
         self.loop.plant.set_torque(tau)
+        self._held_ns = answers_ns
         if answers_ns is not None:
             self.figures.took_effect(answers_ns, self.loop.plant.step_count)
+
+    def _period_ahead(self) -> None:
+        """The answer to the newest state is held: the rest of its period's physics now."""
+        loop = self.loop
+        while loop.plant.step_count < loop.published_step + loop.substeps:
+            loop.step()
 
     def on_command(self, raw: bytes) -> None:
         """Physics up to now with the torque held so far, then the command judged
@@ -297,7 +324,8 @@ class FreeRunningPacing:
         if tau is None:
             return
         now = time.monotonic()
-        self.advance(now)
+        if not self._advancing:
+            self.advance(now)
         verdict = self.figures.judge_command(answers_ns, now)
         if verdict == APPLIED:
             self.last_command_at = now
@@ -308,9 +336,8 @@ class FreeRunningPacing:
                 self.pending_command = (tau, answers_ns)
                 return
             self.hold(tau, answers_ns)
-            if answers_ns == loop.waiting_ns:
-                while loop.plant.step_count < next_state:
-                    loop.step()
+            if answers_ns == loop.waiting_ns and not self._advancing:  # (advance computes it once the state is out)
+                self._period_ahead()
         elif verdict == STALE:
             loop.logger.warning(
                 f"command answering t = {answers_ns / 1e9:.6f} s not applied: its state was published more than "

@@ -134,7 +134,8 @@ class PlantNode(Node):
             self._pacing = FreeRunningPacing(
                 self._loop, real_time_factor=values["real_time_factor"],
                 watchdog_timeout_s=values["watchdog_timeout_s"], on_stop=self._publish_status,
-                create_timer=lambda period_s, callback: self.create_timer(period_s, callback, clock=self._steady))
+                create_timer=lambda period_s, callback: self.create_timer(period_s, callback, clock=self._steady),
+                answer_published=self._answer_local)
         else:
             self._pacing = LockstepPacing(self._loop, values["republish_timeout_s"])
         # subscriptions, services and timers
@@ -145,6 +146,13 @@ class PlantNode(Node):
         self._status_at = (time.monotonic(), 0.0)  # (wall, sim s) at the last status
         self.create_timer(HANDSHAKE_PERIOD_S, self._on_handshake_timer)
         self.create_timer(fx.STATUS_PERIOD_S, self._publish_status, clock=self._steady)
+
+    def _answer_local(self) -> None:
+        """A controller composed in this process answers the state just published now (the
+        executor's answer_local, fxtsmc_node.loop_executor); elsewhere nothing."""
+        answer = getattr(self.executor, "answer_local", None)
+        if answer is not None:
+            answer()
 
     def _make_plant(self, values: dict) -> PyBulletPlant:
         """The PyBullet plant of the scenario's robot with the sensing rows; ParameterError, one line, otherwise."""
