@@ -32,7 +32,7 @@ import pytest
 
 from helpers.foxglove import PANDA_URDF_PATH
 from helpers.processes import terminate
-from helpers.waiting import spin_until
+from helpers.waiting import listening, spin_until
 from fxtsmc_bringup.view_model import (SlidingWindow, UrdfKinematics, gate, missing_meshes, parameter_text,
                                        parameter_value)
 from fxtsmc_robots.arm3 import ARM3_URDF_PATH
@@ -319,54 +319,54 @@ def test_in_a_browser_the_arm_moves_and_a_gain_typed_in_reaches_the_controller(p
     node, executor = probe
     url, view_log, _ = view
     graph_log, _ = free_graph
-    diagnostics = []
-    node.create_subscription(Float64MultiArray, fx.TOPIC_DIAGNOSTICS,
-                             lambda msg: diagnostics.append(fx.decode_blocks(msg)), fx.STREAM_QOS)
-    driver = chromium()
-    try:
-        driver.get(url)
-        assert wait_for(lambda: "Robot arm3" in page_text(driver) and "k_s" in page_text(driver)), page_text(driver)
-        assert "t = " in wait_for(lambda: page_text(driver) if "t = " in page_text(driver) else "")
-        # the arm is drawn (the canvas is not one colour) and moves
-        first = canvas_pixels(driver)
-        assert len(np.unique(first.reshape(-1, 3), axis=0)) > 20
-        moved = wait_for(lambda: (np.abs(canvas_pixels(driver) - first).sum(axis=2) > 30).sum() > 50, 60, 1.0)
-        assert moved, "the canvas did not change while the joints moved"
-        shots = os.environ.get("FXTSMC_VIEW_SCREENSHOTS")
-        if shots:
-            (Path(shots) / "view_live.png").write_bytes(screenshot(driver))
-        # a refused value: the node's reason next to the field
-        field = driver.find_element(By.XPATH, "//label[normalize-space()='k_s']/following::input[1]")
-        apply = driver.find_element(By.XPATH, "//button[contains(normalize-space(), 'Set the edited fields')]")
-        field.clear()
-        field.send_keys("-300, 100, 35")
-        apply.click()
-        assert wait_for(lambda: "refused: k_s" in page_text(driver)), page_text(driver)[-2000:]
-        assert ">= 0" in page_text(driver)
-        # an accepted one: ros2 param get, the diagnostics, the step the page names
-        field.clear()
-        field.send_keys("300, 150, 50")
-        apply.click()
-        shown = wait_for(lambda: re.search(r"in force from the step at t = ([0-9.]+) s", page_text(driver)))
-        assert shown, page_text(driver)[-2000:]
-        got = subprocess.run(["ros2", "param", "get", "/fxtsmc_controller", "k_s"], env=ros_env,
-                             capture_output=True, text=True, timeout=DEADLINE_S)
-        assert got.returncode == 0 and "300.0" in got.stdout and "150.0" in got.stdout, got.stdout + got.stderr
-        assert get_double_array(executor, node.create_client(GetParameters, "/fxtsmc_controller/get_parameters"),
-                                "k_s") == [300.0, 150.0, 50.0]
-        at_s = float(shown.group(1))
-        assert spin_until(executor, lambda: diagnostics and diagnostics[-1]["t"][0] > at_s + 0.05, DEADLINE_S)
-        first_with = next(d for d in diagnostics if d["gain_updates"][0] >= 1)
-        assert round(float(first_with["t"][0]), 4) == at_s  # the step the page names is the controller's
-        accepted = re.findall(r"k_s accepted; in force from the next control step \(the last state answered: t = "
-                              r"([0-9.]+) s\)", graph_log.read_text())
-        # the controller answered its last state with the old gains at `accepted`; the next state it
-        # answered (free-running on a loaded machine it may skip states that came meanwhile) is at_s
-        assert len(accepted) == 1 and float(accepted[0]) < at_s, (accepted, at_s)
-        assert all(d["gain_updates"][0] == 0 for d in diagnostics if d["t"][0] <= float(accepted[0]) + 1e-9)
-        assert not [d["t"][0] for d in diagnostics if float(accepted[0]) + 1e-9 < d["t"][0] < at_s - 1e-9]
-    finally:
-        driver.quit()
+    diagnostics = []  # every one, heard in a thread of its own while the test waits on the page or ros2
+    with listening(node.context, Float64MultiArray, fx.TOPIC_DIAGNOSTICS, fx.STREAM_QOS,
+                   lambda msg: diagnostics.append(fx.decode_blocks(msg))):
+        driver = chromium()
+        try:
+            driver.get(url)
+            assert wait_for(lambda: "Robot arm3" in page_text(driver) and "k_s" in page_text(driver)), page_text(driver)
+            assert "t = " in wait_for(lambda: page_text(driver) if "t = " in page_text(driver) else "")
+            # the arm is drawn (the canvas is not one colour) and moves
+            first = canvas_pixels(driver)
+            assert len(np.unique(first.reshape(-1, 3), axis=0)) > 20
+            moved = wait_for(lambda: (np.abs(canvas_pixels(driver) - first).sum(axis=2) > 30).sum() > 50, 60, 1.0)
+            assert moved, "the canvas did not change while the joints moved"
+            shots = os.environ.get("FXTSMC_VIEW_SCREENSHOTS")
+            if shots:
+                (Path(shots) / "view_live.png").write_bytes(screenshot(driver))
+            # a refused value: the node's reason next to the field
+            field = driver.find_element(By.XPATH, "//label[normalize-space()='k_s']/following::input[1]")
+            apply = driver.find_element(By.XPATH, "//button[contains(normalize-space(), 'Set the edited fields')]")
+            field.clear()
+            field.send_keys("-300, 100, 35")
+            apply.click()
+            assert wait_for(lambda: "refused: k_s" in page_text(driver)), page_text(driver)[-2000:]
+            assert ">= 0" in page_text(driver)
+            # an accepted one: ros2 param get, the diagnostics, the step the page names
+            field.clear()
+            field.send_keys("300, 150, 50")
+            apply.click()
+            shown = wait_for(lambda: re.search(r"in force from the step at t = ([0-9.]+) s", page_text(driver)))
+            assert shown, page_text(driver)[-2000:]
+            got = subprocess.run(["ros2", "param", "get", "/fxtsmc_controller", "k_s"], env=ros_env,
+                                 capture_output=True, text=True, timeout=DEADLINE_S)
+            assert got.returncode == 0 and "300.0" in got.stdout and "150.0" in got.stdout, got.stdout + got.stderr
+            assert get_double_array(executor, node.create_client(GetParameters, "/fxtsmc_controller/get_parameters"),
+                                    "k_s") == [300.0, 150.0, 50.0]
+            at_s = float(shown.group(1))
+            assert wait_for(lambda: diagnostics and diagnostics[-1]["t"][0] > at_s + 0.05, DEADLINE_S, 0.05)
+            first_with = next(d for d in diagnostics if d["gain_updates"][0] >= 1)
+            assert round(float(first_with["t"][0]), 4) == at_s  # the step the page names is the controller's
+            accepted = re.findall(r"k_s accepted; in force from the next control step \(the last state answered: t = "
+                                  r"([0-9.]+) s\)", graph_log.read_text())
+            # the controller answered its last state with the old gains at `accepted`; the next state it
+            # answered (free-running on a loaded machine it may skip states that came meanwhile) is at_s
+            assert len(accepted) == 1 and float(accepted[0]) < at_s, (accepted, at_s)
+            assert all(d["gain_updates"][0] == 0 for d in diagnostics if d["t"][0] <= float(accepted[0]) + 1e-9)
+            assert not [d["t"][0] for d in diagnostics if float(accepted[0]) + 1e-9 < d["t"][0] < at_s - 1e-9]
+        finally:
+            driver.quit()
 
 
 @pytest.mark.browser
