@@ -38,6 +38,7 @@ SWITCHES = {  # name: the composed process's environment
     "off": dict(ON, FXTSMC_INTRA_PROCESS="off"),
 }
 FREE_ONLY = ("on, answers after the callback", "on, gc frozen")  # levers of the free run only
+LOCKSTEP_SWITCHES = tuple(switch for switch in SWITCHES if switch not in FREE_ONLY)
 LOCKSTEP_RUNS = {  # name: (physics rate, recorded)
     "1k/1k": (1000.0, False),
     "1k/1k rec": (1000.0, True),
@@ -93,7 +94,7 @@ def measure_intra_process(env: dict, tick_floor) -> dict:
             switches = names[k % len(names):] + names[:k % len(names)]
             for name, (physics_rate_hz, recorded) in LOCKSTEP_RUNS.items():
                 rows["in-process"][name].append({"us_per_step": _in_process_us_per_step(physics_rate_hz)})
-                for switch in (switch for switch in switches if switch not in FREE_ONLY):
+                for switch in (switch for switch in switches if switch in LOCKSTEP_SWITCHES):
                     domain = domain % 100 + 1  # a domain per run, in turn: a graph shutting down is never heard
                     rows[switch][name].append(_graph(switch, dict(env, ROS_DOMAIN_ID=str(domain)), workdir,
                                                      physics_rate_hz=physics_rate_hz, recorded=recorded))
@@ -127,7 +128,7 @@ def print_intra_process(section: dict) -> None:
     for name in LOCKSTEP_RUNS:
         loop_us = m["in-process"][name]["us_per_step"]
         cells = []
-        for switch in (switch for switch in SWITCHES if switch not in FREE_ONLY):
+        for switch in LOCKSTEP_SWITCHES:
             run = m[switch][name]
             if "us_per_step" not in run:
                 cells.append(f"intra {switch}: failed {run['failed']}")
@@ -135,7 +136,7 @@ def print_intra_process(section: dict) -> None:
             cells.append(f"intra {switch} {1e6 / run['us_per_step']:6.0f} steps/s ({run['us_per_step']:5.0f} µs, "
                          f"x{loop_us / run['us_per_step']:.3f})")
         print(f"  {name:9s} in-process {1e6 / loop_us:6.0f} steps/s ({loop_us:5.1f} µs)   " + "   ".join(cells))
-    step_10k = {switch: m[switch]["1k/10k"].get("us_per_step") for switch in SWITCHES if switch not in FREE_ONLY}
+    step_10k = {switch: m[switch]["1k/10k"].get("us_per_step") for switch in LOCKSTEP_SWITCHES}
     limit = m["in-process"]["1k/10k"]["us_per_step"] + 100.0
     print("  physics 10 kHz: graph step " + ", ".join(f"{us:.0f} µs (intra {switch})" for switch, us in step_10k.items())
           + f"; target <= in-process step + 100 µs = {limit:.0f} µs")

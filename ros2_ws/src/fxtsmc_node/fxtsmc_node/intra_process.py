@@ -62,8 +62,8 @@ COPIES_KEPT = 64  # per local subscription and publisher: the DDS copies awaited
 BUDGET_S = 0.002  # wall: the longest run of local deliveries before the executor looks at DDS again
 
 
-def _choice(switch: str, choices: tuple[str, ...]) -> str:
-    """The switch's value (its first choice when unset); ValueError for another value."""
+def switch_choice(switch: str, choices: tuple[str, ...]) -> str:
+    """An environment switch's value (its first choice when unset); ValueError for another value."""
     choice = os.environ.get(switch, choices[0])
     if choice not in choices:
         raise ValueError(f"{switch}: expected one of {', '.join(choices)}, got {choice!r}")
@@ -72,20 +72,20 @@ def _choice(switch: str, choices: tuple[str, ...]) -> str:
 
 def enabled() -> bool:
     """Whether the switch leaves it on (the default); ValueError for another value."""
-    return _choice(SWITCH, CHOICES) == "on"
+    return switch_choice(SWITCH, CHOICES) == "on"
 
 
 def outside_after_local() -> bool:
     """Whether the outside copies wait for the wake's local work (the default); ValueError for
     another value."""
-    return _choice(OUTSIDE_SWITCH, OUTSIDE_CHOICES) == "after_local"
+    return switch_choice(OUTSIDE_SWITCH, OUTSIDE_CHOICES) == "after_local"
 
 
 def answers_in_callback() -> bool:
     """Whether a callback may run the local deliveries its publications start before it goes on
     (`IntraProcess.run` called from inside it: the free-running plant's catch-up, each state it
     owes answered before it computes the next; the default); ValueError for another value."""
-    return _choice(ANSWER_SWITCH, ANSWER_CHOICES) == "in_callback"
+    return switch_choice(ANSWER_SWITCH, ANSWER_CHOICES) == "in_callback"
 
 
 class _Target:

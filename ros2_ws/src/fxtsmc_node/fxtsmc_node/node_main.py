@@ -52,10 +52,7 @@ def executor_choice() -> str:
 def gc_freezes() -> bool:
     """Whether the objects alive once the nodes are created are frozen (gc.freeze: the cyclic
     collector no longer walks them; not the default); ValueError for another value of GC_SWITCH."""
-    choice = os.environ.get(GC_SWITCH, GC_CHOICES[0])
-    if choice not in GC_CHOICES:
-        raise ValueError(f"{GC_SWITCH}: expected one of {', '.join(GC_CHOICES)}, got {choice!r}")
-    return choice == "freeze"
+    return local_delivery.switch_choice(GC_SWITCH, GC_CHOICES) == "freeze"
 
 
 def make_executor(intra_process: bool = False, dds_ignores_local: bool = False,
